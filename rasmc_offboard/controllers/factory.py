@@ -1,0 +1,33 @@
+"""Build a controller (both loops) by name from a vehicle profile."""
+
+from __future__ import annotations
+
+from rasmc_offboard.controllers.base import CommandFilter, DualLoop, ThrustLimits
+from rasmc_offboard.controllers.rasmc import RasmcAttitude, RasmcPosition
+from rasmc_offboard.profile import Profile
+
+CONTROLLERS = ("rasmc", "adrc", "lqr", "pid")
+
+
+def thrust_limits(profile: Profile) -> ThrustLimits:
+    lim = profile.limits
+    return ThrustLimits(profile.vehicle.mass_kg, lim.tilt_max_rad, lim.thrust_min_n, lim.thrust_max_n,
+                        lim.vertical_accel_min_mps2)
+
+
+def command_filter(profile: Profile) -> CommandFilter:
+    f = profile.command_filter
+    return CommandFilter(f.natural_frequency_rad_s, f.damping, profile.loops.attitude_hz)
+
+
+def make_controller(name: str, profile: Profile) -> DualLoop:
+    v, loops = profile.vehicle, profile.loops
+    if name == "rasmc":
+        gains = profile.controllers.rasmc
+        return DualLoop(
+            "rasmc",
+            RasmcPosition(gains.position, v.mass_kg, v.gravity_mps2, thrust_limits(profile), loops.position_hz),
+            RasmcAttitude(gains.attitude, v.inertia_kgm2, profile.limits.torque_max_nm, command_filter(profile),
+                          loops.attitude_hz),
+        )
+    raise ValueError(f"unknown controller '{name}'; expected one of {', '.join(CONTROLLERS)}")

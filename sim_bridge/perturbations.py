@@ -1,0 +1,56 @@
+"""The scenario's timed disturbances and actuator faults, as functions of plant time.
+
+Both plants read them here so that a scenario means the same thing on either: the paper's
+``d_i`` are accelerations added per axis, and its actuator fault ``U_r = beta_r U_r^a + f_r``
+(paper Eq. 19) acts on the commanded inputs. Scenario time 0 is ``origin_s`` of plant time
+(offline: 0; in SITL: the moment the vehicle first enters OFFBOARD). Before the origin is set
+nothing is applied.
+"""
+
+from __future__ import annotations
+
+from rasmc_offboard.scenario import ALL_AXES, ALL_INPUTS, Scenario
+
+ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+class Perturbations:
+    __slots__ = ("_disturbances", "_faults", "origin_s")
+
+    def __init__(self, scenario: Scenario | None, origin_s: float | None = 0.0) -> None:
+        self.origin_s = origin_s
+        events = scenario.disturbances if scenario else []
+        faults = scenario.actuator_faults if scenario else []
+        self._disturbances = [(d, tuple(float(a in d.axes) for a in ALL_AXES)) for d in events]
+        self._faults = [(f, tuple(i in f.inputs for i in ALL_INPUTS)) for f in faults]
+
+    @property
+    def empty(self) -> bool:
+        return not self._disturbances and not self._faults
+
+    def accelerations(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """Sum of the active d_i at plant time ``t``: (x, y, z, roll, pitch, yaw) accelerations."""
+        if self.origin_s is None or not self._disturbances:
+            return ZERO6
+        ts = t - self.origin_s
+        out = [0.0] * 6
+        for dist, mask in self._disturbances:
+            if dist.active(ts):
+                value = dist.signal.at(ts)
+                for i in range(6):
+                    out[i] += mask[i] * value
+        return tuple(out)  # type: ignore[return-value]
+
+    def inputs(self, t: float, u: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+        """The inputs the vehicle really gets: paper Eq. 19 per active fault."""
+        if self.origin_s is None or not self._faults:
+            return u
+        ts = t - self.origin_s
+        out = list(u)
+        for fault, mask in self._faults:
+            if fault.active(ts):
+                bias = fault.bias.at(ts)
+                for i in range(4):
+                    if mask[i]:
+                        out[i] = fault.effectiveness * out[i] + bias
+        return tuple(out)  # type: ignore[return-value]
