@@ -20,10 +20,10 @@ limits:
   tilt_max_rad: 0.7               # 40 deg
   thrust_min_n: 0.0
   thrust_max_n: 30.0              # 2.5x weight
-  torque_max_nm: [20.0, 20.0, 20.0]
+  torque_max_nm: [50.0, 50.0, 50.0]   # 40 rad/s^2 on the paper's 1.25 kg m^2
   vertical_accel_min_mps2: 1.0    # never command less than 1 m/s^2 of upward specific thrust
 command_filter:
-  natural_frequency_rad_s: 40.0   # paper silent; critically damped, well above the 1 rad/s helix
+  natural_frequency_rad_s: 80.0   # paper silent; critically damped; lag 25 ms at the 1.5 Hz disturbance
   damping: 1.0
 controllers:
   rasmc:

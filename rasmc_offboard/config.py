@@ -29,6 +29,10 @@ class ConfigProblem:
     message: str
 
 
+class InputError(ValueError):
+    """Bad input that is not one config key: an impossible combination, an unknown name."""
+
+
 class ConfigError(Exception):
     """Raised with every problem found in one config source."""
 
@@ -184,7 +188,7 @@ def _join(prefix: str, name: str) -> str:
 def _closest(name: str, options: dict[str, Any]) -> str | None:
     import difflib
 
-    match = difflib.get_close_matches(name, list(options), n=1, cutoff=0.75)
+    match = difflib.get_close_matches(name, list(options), n=1, cutoff=0.6)
     return match[0] if match else None
 
 

@@ -11,8 +11,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from rasmc_offboard.controllers.factory import make_controller
 from rasmc_offboard.controllers.base import control_input
+from rasmc_offboard.controllers.factory import make_controller
 from rasmc_offboard.flight_record import FlightRecord
 from rasmc_offboard.profile import Profile
 from rasmc_offboard.scenario import Scenario

@@ -58,4 +58,10 @@ class F450Params:
     def check(self) -> list[tuple[str, str]]:
         if self.rotor_speed_min_rad_s >= self.rotor_speed_max_rad_s:
             return [("rotor_speed_min_rad_s", "must be below rotor_speed_max_rad_s")]
+        weight = self.mass_kg * self.gravity_mps2
+        b = self.rotor_thrust_coeff_n_per_rad2_s2
+        if 4.0 * b * self.rotor_speed_max_rad_s**2 <= weight:
+            return [("rotor_speed_max_rad_s", f"four rotors at this speed cannot lift the weight ({weight:.2f} N)")]
+        if 4.0 * b * self.rotor_speed_min_rad_s**2 >= weight:
+            return [("rotor_speed_min_rad_s", f"four rotors at idle already lift the weight ({weight:.2f} N)")]
         return []

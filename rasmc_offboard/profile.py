@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from rasmc_offboard import config
 from rasmc_offboard.config import bounds
@@ -124,5 +125,35 @@ def resolve_profile_path(name_or_path: str) -> Path:
     return CONFIG_DIR / f"{name_or_path}.yaml"
 
 
+def _merged(base: Any, override: Any) -> Any:
+    if isinstance(base, dict) and isinstance(override, dict):
+        out = dict(base)
+        for key, value in override.items():
+            out[key] = _merged(base.get(key), value) if key in base else value
+        return out
+    return override
+
+
+def profile_data(path: Path, seen: tuple[Path, ...] = ()) -> Any:
+    """The YAML mapping of a profile, with ``base: NAME`` resolved by a deep merge (lists replace)."""
+    data = config.read_yaml(path)
+    if not isinstance(data, dict) or "base" not in data:
+        return data
+    base_name = data.pop("base")
+    if not isinstance(base_name, str):
+        problem = config.ConfigProblem("base", f"expected a profile name, got {base_name!r}")
+        raise config.ConfigError(str(path), [problem])
+    base_path = resolve_profile_path(base_name)
+    if not base_path.is_absolute() and not base_path.exists():
+        base_path = path.parent / base_path
+    if base_path.resolve() in seen:
+        raise config.ConfigError(str(path), [config.ConfigProblem("base", f"'{base_name}' includes itself")])
+    if not base_path.exists():
+        raise config.ConfigError(str(path), [config.ConfigProblem("base", f"no such profile '{base_name}'")])
+    return _merged(profile_data(base_path, (*seen, path.resolve())), data)
+
+
 def load_profile(name_or_path: str) -> Profile:
-    return config.load(Profile, resolve_profile_path(name_or_path))
+    """Load a shipped profile by name or a YAML file; ``base: paper`` inherits and overrides."""
+    path = resolve_profile_path(name_or_path)
+    return config.build(Profile, profile_data(path), str(path))

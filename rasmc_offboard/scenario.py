@@ -9,6 +9,7 @@ of the trajectory (in SITL: when the vehicle first enters OFFBOARD).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -129,7 +130,7 @@ class Trajectory:
         if len(self.waypoints) < 2:
             return [("waypoints", "needs at least two waypoints")]
         times = [w.t_s for w in self.waypoints]
-        if any(b <= a for a, b in zip(times, times[1:])):
+        if any(b <= a for a, b in itertools.pairwise(times)):
             return [("waypoints", "t_s must increase strictly from one waypoint to the next")]
         return []
 

@@ -9,6 +9,10 @@ nothing is applied.
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
 from rasmc_offboard.scenario import ALL_AXES, ALL_INPUTS, Scenario
 
 ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -23,6 +27,23 @@ class Perturbations:
         faults = scenario.actuator_faults if scenario else []
         self._disturbances = [(d, tuple(float(a in d.axes) for a in ALL_AXES)) for d in events]
         self._faults = [(f, tuple(i in f.inputs for i in ALL_INPUTS)) for f in faults]
+
+    def as_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The timeline as two float arrays, for compiled plant kernels.
+
+        Disturbance rows: ``start, end, offset, amplitude, omega, phase, mask[6]``; fault rows:
+        ``start, end, effectiveness, offset, amplitude, omega, phase, mask[4]`` (end ``inf``
+        when open, omega = 2 pi f).
+        """
+        def window(ev) -> list[float]:
+            return [ev.start_s, math.inf if ev.end_s is None else ev.end_s]
+
+        def signal(sig) -> list[float]:
+            return [sig.offset, sig.amplitude, 2.0 * math.pi * sig.frequency_hz, sig.phase_rad]
+
+        dist = [window(d) + signal(d.signal) + list(mask) for d, mask in self._disturbances]
+        faults = [window(f) + [f.effectiveness] + signal(f.bias) + [float(m) for m in mask] for f, mask in self._faults]
+        return (np.asarray(dist, dtype=float).reshape(-1, 12), np.asarray(faults, dtype=float).reshape(-1, 11))
 
     @property
     def empty(self) -> bool:

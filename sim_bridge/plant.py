@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from rasmc_offboard.config import InputError
 from rasmc_offboard.profile import Profile
 from rasmc_offboard.scenario import Scenario
 from rasmc_offboard.types import ControlInput, VehicleState
@@ -43,7 +44,7 @@ class Plant(Protocol):
         """The largest collective thrust the plant can produce (for normalised thrust)."""
 
 
-class PlantConfigError(ValueError):
+class PlantConfigError(InputError):
     """A plant cannot be built from this profile and scenario; the message says why."""
 
 

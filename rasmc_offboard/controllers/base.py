@@ -149,13 +149,17 @@ def _expm(matrix: np.ndarray) -> np.ndarray:
 class CommandFilter:
     """Second-order filter ``x'' = wn^2 (u - x) - 2 zeta wn x'`` on three angle commands.
 
-    Gives the attitude loop a smooth reference and its first two derivatives. Discretised
-    exactly for a command held over the step (zero-order hold), for the nominal period; the
-    yaw command is unwrapped against the filter state so a +-pi crossing does not spin the
-    vehicle the long way round.
+    Gives the attitude loop a smooth reference and its first two derivatives, discretised
+    exactly for a command held over one period (zero-order hold). What ``update`` returns is
+    consistent with that hold: ``angle``, ``rate`` are the filter at the call time, and ``acc``
+    is the *mean* acceleration over the coming period. A torque held for one period can then
+    follow the reference exactly; the filter's instantaneous acceleration instead jumps at
+    every new command and, fed forward, leaves a tracking error that grows with ``wn dt``
+    (measured: 0.011 rad at wn = 80 rad/s, 200 Hz). The yaw command is unwrapped against the
+    filter state so a +-pi crossing does not spin the vehicle the long way round.
     """
 
-    __slots__ = ("_a", "_b", "_initialised", "_wn2", "_zw2", "acc", "angle", "rate")
+    __slots__ = ("_a", "_b", "_dt", "_initialised", "_v", "_x", "acc", "angle", "rate")
 
     def __init__(self, natural_frequency_rad_s: float, damping: float, rate_hz: float) -> None:
         wn, zeta, dt = natural_frequency_rad_s, damping, 1.0 / rate_hz
@@ -167,8 +171,9 @@ class CommandFilter:
         discrete = _expm(augmented * dt)
         self._a = tuple(tuple(float(v) for v in row[:2]) for row in discrete[:2])
         self._b = tuple(float(v) for v in discrete[:2, 2])
-        self._wn2 = wn * wn
-        self._zw2 = 2.0 * zeta * wn
+        self._dt = dt
+        self._x = [0.0, 0.0, 0.0]
+        self._v = [0.0, 0.0, 0.0]
         self.angle = [0.0, 0.0, 0.0]
         self.rate = [0.0, 0.0, 0.0]
         self.acc = [0.0, 0.0, 0.0]
@@ -177,20 +182,25 @@ class CommandFilter:
     def reset(self) -> None:
         self._initialised = False
 
-    def update(self, roll: float, pitch: float, yaw: float) -> None:
-        yaw = self.angle[2] + wrap_pi(yaw - self.angle[2]) if self._initialised else yaw
-        commands = (roll, pitch, yaw)
+    def update(self, roll: float, pitch: float, yaw: float,
+               start: tuple[float, float, float] | None = None) -> None:
+        """Take this period's commands; set ``angle``, ``rate``, ``acc`` for this period.
+
+        The first call after ``reset`` starts the filter at rest at ``start`` (the vehicle's
+        current attitude, so the reference moves smoothly from where the vehicle is) or,
+        without it, at the commands themselves.
+        """
         if not self._initialised:
-            self.angle = list(commands)
-            self.rate = [0.0, 0.0, 0.0]
-            self.acc = [0.0, 0.0, 0.0]
+            self._x = list(start) if start is not None else [roll, pitch, yaw]
+            self._v = [0.0, 0.0, 0.0]
             self._initialised = True
-            return
+        yaw = self._x[2] + wrap_pi(yaw - self._x[2])
         (a00, a01), (a10, a11) = self._a
         b0, b1 = self._b
-        for i, u in enumerate(commands):
-            x, v = self.angle[i], self.rate[i]
-            x, v = a00 * x + a01 * v + b0 * u, a10 * x + a11 * v + b1 * u
-            self.angle[i] = x
-            self.rate[i] = v
-            self.acc[i] = self._wn2 * (u - x) - self._zw2 * v
+        inv_dt = 1.0 / self._dt
+        for i, u in enumerate((roll, pitch, yaw)):
+            x, v = self._x[i], self._v[i]
+            v_next = a10 * x + a11 * v + b1 * u
+            self.angle[i], self.rate[i], self.acc[i] = x, v, (v_next - v) * inv_dt
+            self._x[i] = a00 * x + a01 * v + b0 * u
+            self._v[i] = v_next

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+from rasmc_offboard.config import InputError
+from rasmc_offboard.controllers.adrc import AdrcAttitude, AdrcPosition
 from rasmc_offboard.controllers.base import CommandFilter, DualLoop, ThrustLimits
+from rasmc_offboard.controllers.lqr import LqrAttitude, LqrPosition
+from rasmc_offboard.controllers.pid import PidAttitude, PidPosition
 from rasmc_offboard.controllers.rasmc import RasmcAttitude, RasmcPosition
 from rasmc_offboard.profile import Profile
 
@@ -30,4 +34,26 @@ def make_controller(name: str, profile: Profile) -> DualLoop:
             RasmcAttitude(gains.attitude, v.inertia_kgm2, profile.limits.torque_max_nm, command_filter(profile),
                           loops.attitude_hz),
         )
-    raise ValueError(f"unknown controller '{name}'; expected one of {', '.join(CONTROLLERS)}")
+    if name == "adrc":
+        gains = profile.controllers.adrc
+        return DualLoop(
+            "adrc",
+            AdrcPosition(gains, v.gravity_mps2, thrust_limits(profile), loops.position_hz),
+            AdrcAttitude(gains, v.inertia_kgm2, profile.limits.torque_max_nm, command_filter(profile),
+                         loops.attitude_hz),
+        )
+    if name == "lqr":
+        gains = profile.controllers.lqr
+        return DualLoop(
+            "lqr",
+            LqrPosition(gains, v.gravity_mps2, thrust_limits(profile), loops.position_hz),
+            LqrAttitude(gains, v.inertia_kgm2, profile.limits.torque_max_nm, command_filter(profile)),
+        )
+    if name == "pid":
+        gains = profile.controllers.pid
+        return DualLoop(
+            "pid",
+            PidPosition(gains, v.gravity_mps2, thrust_limits(profile), loops.position_hz),
+            PidAttitude(gains, v.inertia_kgm2, profile.limits.torque_max_nm, loops.attitude_hz),
+        )
+    raise InputError(f"unknown controller '{name}'; expected one of {', '.join(CONTROLLERS)}")

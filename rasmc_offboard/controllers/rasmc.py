@@ -176,7 +176,7 @@ class RasmcAttitude:
     def update(self, t: float, st: VehicleState, target: AttitudeTarget) -> BodyTorques:
         dt = self.clock.step(t)
         f = self.filter
-        f.update(target.roll, target.pitch, target.yaw)
+        f.update(target.roll, target.pitch, target.yaw, (st.phi, st.theta, st.psi))
         ar, ap, ay = self.axes
         cr, cp, cy = self.coupling
         ixx, iyy, izz = self.inertia

@@ -1,0 +1,165 @@
+"""``rasmc-offboard``: the command line. Each subcommand is a thin shell over a library call.
+
+Exit codes: 0 success, 2 bad input (config, scenario, option), 1 a run that failed.
+Config and scenario problems are printed one per line as ``FILE: dotted.key: what is wrong``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rasmc_offboard import config
+from rasmc_offboard.controllers.factory import CONTROLLERS
+
+EXIT_BAD_INPUT = 2
+
+
+def _command_line(argv: Sequence[str]) -> str:
+    return "rasmc-offboard " + " ".join(shlex.quote(a) for a in argv)
+
+
+def _write_json(path: str | None, data: Any) -> None:
+    if path:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(json.dumps(data, indent=2, allow_nan=False, default=_json_default) + "\n")
+
+
+def _json_default(value: Any) -> Any:
+    raise TypeError(f"not JSON serialisable: {value!r}")
+
+
+def _clean(data: Any) -> Any:
+    """JSON has no NaN: write null instead, so every JSON we emit is strict."""
+    if isinstance(data, dict):
+        return {k: _clean(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [_clean(v) for v in data]
+    if isinstance(data, float) and data != data:
+        return None
+    return data
+
+
+def cmd_sim(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from rasmc_offboard.experiment import estimates_table, metrics_table, prepare, simulate
+    from rasmc_offboard.progress import progress_bar
+
+    exp = prepare(args.scenario, args.plant, args.config)
+    result, record = simulate(exp, args.controller, progress_bar(f"{args.controller} {exp.scenario.name}"))
+    print(metrics_table([result]))
+    if result["estimates"]:
+        print()
+        print(estimates_table(result))
+    _write_json(args.json, _clean(result))
+    if args.out:
+        from rasmc_offboard.figures import write_figures
+
+        for path in write_figures([record], args.out, _command_line(argv)):
+            print(f"figure: {path}")
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from rasmc_offboard.experiment import metrics_table, prepare, simulate
+    from rasmc_offboard.progress import progress_bar
+
+    exp = prepare(args.scenario, args.plant, args.config)
+    runs, records = [], []
+    for name in args.controllers:
+        result, record = simulate(exp, name, progress_bar(f"{name:5s} {exp.scenario.name}"))
+        runs.append(result)
+        records.append(record)
+    table = metrics_table(runs)
+    print(table)
+    _write_json(args.json, _clean({"runs": runs}))
+    if args.out:
+        from rasmc_offboard.figures import write_figures
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "compare.md").write_text(f"Made by: `{_command_line(argv)}`\n\n{table}\n")
+        for path in write_figures(records, out, _command_line(argv)):
+            print(f"figure: {path}")
+    return 0
+
+
+def cmd_check_config(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from rasmc_offboard.profile import Profile, profile_data
+    from rasmc_offboard.scenario import Scenario
+
+    path = Path(args.file)
+    data = config.read_yaml(path)
+    if isinstance(data, dict) and "trajectory" in data:
+        config.build(Scenario, data, str(path))
+        kind = "scenario"
+    else:
+        config.build(Profile, profile_data(path), str(path))
+        kind = "profile"
+    print(f"{path}: valid {kind}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from rasmc_offboard.bench import run_benchmarks
+
+    results = run_benchmarks(quick=args.quick)
+    print(json.dumps(results, indent=2))
+    _write_json(args.json, _clean(results))
+    return 0
+
+
+def _add_experiment_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario", required=True, help="shipped scenario name (e.g. paper_helix) or a YAML path")
+    p.add_argument("--plant", choices=("paper", "f450"), help="plant to fly (default: the scenario's)")
+    p.add_argument("--config", help="vehicle profile name or YAML (default: paper for the paper plant, f450 for f450)")
+    p.add_argument("--json", metavar="FILE", help="write the metrics JSON here")
+    p.add_argument("--out", metavar="DIR", help="write PNG figures here")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="rasmc-offboard", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("sim", help="fly a scenario offline (controller and plant in one process)")
+    _add_experiment_options(p)
+    p.add_argument("--controller", choices=CONTROLLERS, default="rasmc")
+    p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser("compare", help="fly a scenario offline with every controller")
+    _add_experiment_options(p)
+    p.add_argument("--controllers", nargs="+", choices=CONTROLLERS, default=list(CONTROLLERS),
+                   help="which controllers (default: all four)")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("check-config", help="validate a profile or scenario YAML (exit 2 and one line per problem)")
+    p.add_argument("file")
+    p.set_defaults(func=cmd_check_config)
+
+    p = sub.add_parser("bench", help="measure speed (a benchmark, not a test): prints numbers")
+    p.add_argument("--json", metavar="FILE", help="also write the numbers here")
+    p.add_argument("--quick", action="store_true", help="fewer repetitions (noisier numbers)")
+    p.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(args_list)
+    try:
+        return args.func(args, args_list)
+    except config.ConfigError as exc:
+        for line in exc.lines():
+            print(line, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except config.InputError as exc:
+        print(f"rasmc-offboard {args.command}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())
