@@ -104,6 +104,67 @@ def cmd_check_config(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
+def cmd_fly(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from rasmc_offboard.fly import run_fly
+    from rasmc_offboard.node import FlyOptions
+    from rasmc_offboard.profile import load_profile
+    from rasmc_offboard.scenario import load_scenario
+
+    opts = FlyOptions(url=args.connect, profile=load_profile(args.config), scenario=load_scenario(args.scenario),
+                      controller=args.controller, autopilot=args.autopilot, setpoint=args.setpoint,
+                      log_dir=Path(args.log_dir), auto=args.auto)
+    result, code = run_fly(opts)
+    print(json.dumps(_clean(result), indent=2))
+    return code
+
+
+def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from rasmc_offboard.experiment import metrics_table
+    from rasmc_offboard.sitl import SitlOptions, run_sitl
+
+    opts = SitlOptions(scenario=args.scenario, controller=args.controller, plant=args.plant, config=args.config,
+                       instance=args.instance, realtime=args.realtime, setpoint=args.setpoint,
+                       autopilot=args.autopilot, out_dir=Path(args.out or "out/sitl"))
+    result, code = run_sitl(opts)
+    if result.get("phases"):
+        print(metrics_table([result]))
+    link, final = result["link"], result["vehicle_final"]
+    print(f"link: {link['telemetry_received']} telemetry in, {link['setpoints_sent']} setpoints out, "
+          f"latency p50 {link['latency_ms']['p50']} ms p99 {link['latency_ms']['p99']} ms; "
+          f"outcome {result['outcome']['reason']}; vehicle {final['mode']} armed={final['armed']} "
+          f"landed={final['landed']} crashed={final['crashed']}")
+    _write_json(args.json, _clean(result))
+    if args.out and result.get("phases"):
+        from rasmc_offboard.figures import write_figures
+        from rasmc_offboard.report import build_report
+
+        _, record, _ = build_report(result["logs"]["flight_log"])
+        write_figures([record], args.out, _command_line(argv))
+    return code
+
+
+def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from rasmc_offboard.experiment import metrics_table
+    from rasmc_offboard.report import build_report
+
+    result, record, log = build_report(args.log)
+    if log.truncated:
+        print(f"{args.log}: the last line was cut (the writer was stopped mid-write); read {len(log.steps)} steps")
+    if result.get("phases"):
+        print(metrics_table([result]))
+    for event in result["events"]:
+        print(f"event t={event.get('t')}: {event.get('event')} "
+              + " ".join(f"{k}={v}" for k, v in event.items() if k not in ("t", "event")))
+    out = Path(args.out)
+    _write_json(str(out / "report.json"), _clean(result))
+    if record.t:
+        from rasmc_offboard.figures import write_figures
+
+        for path in write_figures([record], out, _command_line(argv)):
+            print(f"figure: {path}")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rasmc_offboard.bench import run_benchmarks
 
@@ -139,6 +200,37 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check-config", help="validate a profile or scenario YAML (exit 2 and one line per problem)")
     p.add_argument("file")
     p.set_defaults(func=cmd_check_config)
+
+    p = sub.add_parser("fly", help="fly the vehicle over MAVLink (the onboard node)")
+    p.add_argument("--connect", required=True, metavar="URL",
+                   help="udpin://0.0.0.0:14540, udpout://host:port, tcp://host:port or serial:///dev/ttyAMA0:921600")
+    p.add_argument("--config", required=True, help="vehicle profile YAML (or a shipped name)")
+    p.add_argument("--scenario", default="hover", help="what to fly once in control (default: hover)")
+    p.add_argument("--controller", choices=CONTROLLERS, default="rasmc")
+    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
+    p.add_argument("--setpoint", choices=("attitude", "actuator"), default="attitude",
+                   help="attitude: SET_ATTITUDE_TARGET (autopilot runs the inner loop); actuator: torques")
+    p.add_argument("--log-dir", default="logs", help="flight log and .tlog go here")
+    p.add_argument("--auto", action="store_true", help="bench/SITL only: arm, take OFFBOARD, fly, land, disarm")
+    p.set_defaults(func=cmd_fly)
+
+    p = sub.add_parser("sitl", help="fly a scenario over MAVLink against the built-in bridge (a subprocess)")
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--controller", choices=CONTROLLERS, default="rasmc")
+    p.add_argument("--plant", choices=("paper", "f450"))
+    p.add_argument("--config", help="vehicle profile (default: by plant, as for sim)")
+    p.add_argument("--instance", type=int, default=0, help="SITL instance N: ports 14540+N / 14580+N")
+    p.add_argument("--realtime", action="store_true", help="real time instead of lockstep")
+    p.add_argument("--setpoint", choices=("attitude", "actuator"), default="actuator")
+    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
+    p.add_argument("--json", metavar="FILE")
+    p.add_argument("--out", metavar="DIR")
+    p.set_defaults(func=cmd_sitl)
+
+    p = sub.add_parser("report", help="metrics and figures rebuilt from a flight log")
+    p.add_argument("log")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("bench", help="measure speed (a benchmark, not a test): prints numbers")
     p.add_argument("--json", metavar="FILE", help="also write the numbers here")

@@ -67,15 +67,22 @@ def transient(t: np.ndarray, error_vectors: np.ndarray, t_end: float) -> dict[st
 
 def compute(record: FlightRecord, scenario: Scenario, dt_s: float, wall_s: float) -> dict[str, Any]:
     """The metrics JSON of one run (keys as the README documents them)."""
+    phases = [(p.name, p.start_s, p.end_s) for p in scenario.phases]
+    return compute_phases(record, phases, scenario.first_event_s(), dt_s, wall_s)
+
+
+def compute_phases(record: FlightRecord, phase_windows: list[tuple[str, float, float]], first_event_s: float,
+                   dt_s: float, wall_s: float) -> dict[str, Any]:
+    """``compute`` from the phase windows and the first event's time (all a flight log keeps)."""
     a = record.arrays()
     t = a["t"]
     e_pos = position_error(record)
     e_att = attitude_error(record)
     phases = {}
-    for phase in scenario.phases:
-        m = (t >= phase.start_s) & (t < phase.end_s)
-        phases[phase.name] = {
-            "t0_s": phase.start_s, "t1_s": phase.end_s,
+    for name, start_s, end_s in phase_windows:
+        m = (t >= start_s) & (t < end_s)
+        phases[name] = {
+            "t0_s": start_s, "t1_s": end_s,
             "pos_err_max_m": _max(e_pos[m]), "pos_err_rms_m": _rms(e_pos[m]),
             "att_err_max_rad": _max(e_att[m]), "att_err_rms_rad": _rms(e_att[m]),
             "thrust_rms_n": _rms(a["thrust_n"][m]),
@@ -89,7 +96,7 @@ def compute(record: FlightRecord, scenario: Scenario, dt_s: float, wall_s: float
         "scenario": record.scenario, "controller": record.controller, "plant": record.plant,
         "duration_s": float(t[-1] - t[0]) if t.size else 0.0, "dt_s": dt_s, "wall_s": wall_s,
         "phases": phases,
-        "transient": transient(t, error_vectors, scenario.first_event_s()),
+        "transient": transient(t, error_vectors, first_event_s),
         "estimates": estimates,
         "overall": {"pos_err_max_m": _max(e_pos), "att_err_max_rad": _max(e_att), "finite": finite},
     }

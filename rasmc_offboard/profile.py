@@ -20,6 +20,7 @@ from rasmc_offboard.controllers.lqr import LqrGains
 from rasmc_offboard.controllers.pid import PidGains
 from rasmc_offboard.controllers.rasmc import RasmcGains
 from rasmc_offboard.plant_params import F450Params, PaperPlantParams
+from rasmc_offboard.safety import SafetyConfig
 
 Vec3 = tuple[float, float, float]
 
@@ -97,6 +98,19 @@ class Plants:
 
 
 @dataclass(frozen=True)
+class NodeConfig:
+    """How the offboard node talks to the autopilot."""
+
+    target_system: int = field(default=1, metadata=bounds(ge=1, le=255))
+    target_component: int = field(default=1, metadata=bounds(ge=0, le=255))
+    source_system: int = field(default=1, metadata=bounds(ge=1, le=255))
+    source_component: int = field(default=191, metadata=bounds(ge=1, le=255))  # MAV_COMP_ID_ONBOARD_COMPUTER
+    signing_key_file: str | None = None
+    takeoff_altitude_m: float = field(default=2.0, metadata=bounds(gt=0.0))  # --auto only
+    connect_timeout_s: float = field(default=30.0, metadata=bounds(gt=0.0))
+
+
+@dataclass(frozen=True)
 class Profile:
     name: str
     vehicle: Vehicle
@@ -105,6 +119,8 @@ class Profile:
     command_filter: CommandFilter = field(default_factory=CommandFilter)
     controllers: Controllers = field(default_factory=Controllers)
     plant: Plants = field(default_factory=Plants)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    node: NodeConfig = field(default_factory=NodeConfig)
     description: str = ""
 
     def check(self) -> list[tuple[str, str]]:

@@ -82,7 +82,7 @@ def _advance(s: np.ndarray, first_step: int, h: float, steps: int, u: np.ndarray
              dist: np.ndarray, faults: np.ndarray, applied_out: np.ndarray, accel_out: np.ndarray,
              lumped_max: np.ndarray) -> None:
     """RK4 for ``steps`` steps in place on ``s``; leaves the last step's inputs and d_i in the outputs
-    and raises ``lumped_max`` to the paper's lumped d-bar per axis if larger (see ``_lumped``)."""
+    and raises ``lumped_max`` to the paper's lumped d-bar per axis, checked every step (``_lumped``)."""
     k1, k2, k3, k4 = np.empty(12), np.empty(12), np.empty(12), np.empty(12)
     tmp = np.empty(12)
     applied, accel = np.empty(4), np.empty(6)
@@ -99,9 +99,8 @@ def _advance(s: np.ndarray, first_step: int, h: float, steps: int, u: np.ndarray
         tmp[:] = s + h * k3
         _derivative(tmp, applied, accel, p, k4)
         s += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        if n == steps - 1:
-            _forcing(t, u, origin, dist, faults, applied_out, accel_out)
-            _lumped(s, u, applied_out, accel_out, p, lumped_max)
+        _forcing(t, u, origin, dist, faults, applied_out, accel_out)
+        _lumped(s, u, applied_out, accel_out, p, lumped_max)
 
 
 @njit(cache=True)

@@ -1,0 +1,140 @@
+# A DJI F450-class quadrotor with Pixhawk + companion computer: nominal model, loops, limits, RASMC
+# gains scaled for its inertia, and the true plant for the f450 simulator. Units are in the key names.
+# Every number's source is given beside it; "f450-params" is shared/docs/f450-params.md (a survey of
+# simulator models and PX4 source, not a measured system identification), "derived" is computed from
+# the numbers above it, "assumed" has no source and is the first thing a robustness campaign should vary.
+name: f450
+description: >
+  F450-class quad X, 1.5 kg, 3S, 10-inch props. Nominal model = the plant's own numbers (the plant's
+  model error is structural: lag, rotor limits, quadratic drag, full rigid body, wind).
+vehicle:
+  mass_kg: 1.5                            # f450-params: 1.2-1.7 kg all-up (AirSim 1.635, ctu-mrs 1.7); mid value
+  gravity_mps2: 9.81
+  inertia_kgm2: [0.015, 0.015, 0.027]     # f450-params: Ixx, Iyy 0.013-0.029 (AirSim derived 0.0135/0.0153); Izz 1.8 x Ixx
+  drag_translational_ns_m: [0.25, 0.25, 0.25]   # f450-params: linear 0.2-0.3 N s/m whole vehicle (Gazebo rotorDragCoefficient)
+  drag_rotational_nms_rad: [0.01, 0.01, 0.012]  # as plant.f450.drag_rotational_nms_rad (see there)
+  # Normalised thrust here is linear in thrust (rasmc_offboard.frames): hover / full thrust =
+  # 14.72 N / 39.7 N (plant below). Not PX4's throttle, which is not linear in thrust (0.46-0.58, f450-params).
+  hover_thrust_normalised: 0.37
+loops:
+  position_hz: 50       # paper Sec. 4.2
+  attitude_hz: 200      # paper Sec. 4.2
+  physics_dt_s: 0.001   # 1/30 of the motor time constant: RK4 is accurate to well below the sensor noise
+limits:
+  # The same for every controller. The plant's own ceiling is 4 x 9.93 N = 39.7 N (plant below).
+  tilt_max_rad: 0.6                  # 34 deg
+  thrust_min_n: 0.0
+  thrust_max_n: 36.0                 # 90 % of the rotors' 39.7 N, leaving each motor room for roll/pitch
+  # Roll/pitch: at hover two motors can go from 3.68 N to 0 and two to 7.36 N: 4 x 3.68 N x 0.159 m = 2.3 N m.
+  # Yaw: 0.017 m x 14.7 N = 0.25 N m at hover (yaw is what the mixer gives up first).
+  torque_max_nm: [2.0, 2.0, 0.25]
+  vertical_accel_min_mps2: 1.0
+command_filter:
+  natural_frequency_rad_s: 40.0      # critically damped; a little above the motors' 33 rad/s (tau 0.03 s)
+  damping: 1.0
+controllers:
+  rasmc:
+    # Scaled from the paper (config/paper.yaml) as follows; the lead tunes them further.
+    # - Attitude surfaces: the paper's c = 1.5, a = 2 (error poles 1.5, 2 rad/s) are slower than the
+    #   position loop; here poles at 10 and 20 rad/s, below the motors' 33 rad/s and 1/10 of the
+    #   200 Hz loop. These gains are accelerations per unit error, so inertia does not enter.
+    # - Drag adaptation: k_hat' = gamma w s / I and k_hat enters as (k_hat / I) w, so the damping per
+    #   unit inertia adapts like gamma / I^2: gamma_att = paper gamma x (I_f450 / 1.25)^2 keeps the
+    #   paper's adaptation speed (0.05 -> 7.2e-6, 0.01 -> 1.4e-6 on roll/pitch, 0.01 -> 4.7e-6 on yaw).
+    #   Same rule on position with mass 1.2 -> 1.5 kg: gamma_pos x (1.5 / 1.2)^2.
+    # - Bound adaptation: a torque of the same size is 1.25 / I times the angular acceleration on the
+    #   F450, so lambda_att = paper 0.01 x 1.25 / I (0.83 roll/pitch, 0.46 yaw) learns it as fast. With
+    #   the paper's 0.01, sigma_hat reaches 0.1 rad/s^2 in 10 s of motor_loss_30 against ~12 needed.
+    # - Projection bounds: drag_max about 4x the plant's values; sigma_max above the steady lumped
+    #   disturbance motor_loss_30 applies (0.3 x 3.68 N x 0.159 m / 0.015 = 12 rad/s^2 roll/pitch,
+    #   0.7 rad/s^2 yaw, 0.74 m/s^2 z) and wind_gust's drag (about 2 m/s^2).
+    position:
+      c: [1.5, 1.5, 1.5]
+      h: [1.5, 1.5, 1.5]
+      b: [0.5, 0.5, 0.5]
+      gamma: [0.625, 3.125, 0.78]
+      lam: [1.2, 1.2, 1.5]
+      drag_initial: [0.0, 0.0, 0.0]
+      drag_max: [1.0, 1.0, 1.0]
+      sigma_initial: [0.0, 0.0, 0.0]
+      sigma_max: [4.0, 4.0, 4.0]
+      deadzone: 0.0
+    attitude:
+      c: [10.0, 10.0, 10.0]
+      a: [20.0, 20.0, 20.0]
+      b: [0.5, 0.5, 0.5]
+      gamma: [7.2e-6, 1.4e-6, 4.7e-6]
+      lam: [0.83, 0.83, 0.46]
+      drag_initial: [0.0, 0.0, 0.0]
+      drag_max: [0.04, 0.04, 0.05]
+      sigma_initial: [0.0, 0.0, 0.0]
+      sigma_max: [20.0, 20.0, 4.0]
+      deadzone: 0.0
+  # Baselines: the same limits, command filter and feed-forward as RASMC where the method has one, and
+  # the procedure of config/paper.yaml with this vehicle's plant: bandwidths (w_p, w_a) searched on
+  # w_p in {1, 1.5, 2, 2.5, 3, 3.5, 4} x w_a in {5, 8, 10, 12, 15, 20, 25} rad/s with the cascade rule
+  # w_a >= 3 w_p; the pick is the lowest RMS position error over the nominal phase (2-5 s) of
+  # paper_helix flown on the f450 plant with this profile's sensor noise (seed 0), among points whose
+  # disturbance phase (5-10 s) stays below 1 m. (Its fault phase, 2 N m of torque bias, is 8x the yaw
+  # authority and no controller survives it.) Without the cascade rule the search runs to w_a <= w_p,
+  # which tracks by the filter's feed-forward alone and loses the vehicle under motor_loss_30.
+  adrc:
+    # Picked (w_p, w_a) = (2.5, 8), w_o = 4 w_c: nominal RMS 0.049 m.
+    position_bandwidth_rad_s: [2.5, 2.5, 2.5]
+    position_observer_bandwidth_rad_s: [10.0, 10.0, 10.0]
+    attitude_bandwidth_rad_s: [8.0, 8.0, 8.0]
+    attitude_observer_bandwidth_rad_s: [32.0, 32.0, 32.0]
+  lqr:
+    # R = 1, Q = diag(w^4, 2 w^2): a double pole at -w (see config/paper.yaml). Picked (2.5, 8):
+    # nominal RMS 0.092 m. No integral state (as on the paper profile), so a constant bias such as
+    # motor_loss_30's leaves a steady error; position_q_integral > 0 adds one (LQI).
+    position_q_integral: [0.0, 0.0, 0.0]
+    position_q_error: [39.0625, 39.0625, 39.0625]     # 2.5^4
+    position_q_rate: [12.5, 12.5, 12.5]               # 2 x 2.5^2
+    position_r: 1.0
+    position_integral_max_mps2: 3.0
+    attitude_q_error: [4096.0, 4096.0, 4096.0]        # 8^4
+    attitude_q_rate: [128.0, 128.0, 128.0]            # 2 x 8^2
+    attitude_r: 1.0
+  pid:
+    # PX4 v1.14 multicopter defaults, untuned: the rate gains' A = (200, 200, 20) rad/s^2 per unit of
+    # normalised torque is PX4's F450 reference airframe (rasmc_offboard/controllers/pid.py).
+    position:
+      position_p: [0.95, 0.95, 1.0]      # MPC_XY_P, MPC_Z_P
+      velocity_p: [1.8, 1.8, 4.0]        # MPC_XY_VEL_P_ACC, MPC_Z_VEL_P_ACC
+      velocity_i: [0.4, 0.4, 2.0]        # MPC_XY_VEL_I_ACC, MPC_Z_VEL_I_ACC
+      velocity_d: [0.2, 0.2, 0.0]        # MPC_XY_VEL_D_ACC, MPC_Z_VEL_D_ACC
+      velocity_d_cutoff_hz: 5.0          # MPC_VELD_LP
+      velocity_max_xy_mps: 12.0          # MPC_XY_VEL_MAX
+      velocity_max_up_mps: 3.0           # MPC_Z_VEL_MAX_UP
+      velocity_max_down_mps: 1.5         # MPC_Z_VEL_MAX_DN
+    attitude:
+      attitude_p: [6.5, 6.5, 2.8]        # MC_ROLL_P, MC_PITCH_P, MC_YAW_P
+      rate_max_rad_s: [3.84, 3.84, 3.49] # MC_ROLLRATE_MAX, MC_PITCHRATE_MAX 220 deg/s, MC_YAWRATE_MAX 200 deg/s
+      rate_p: [30.0, 30.0, 4.0]          # MC_*RATE_P 0.15, 0.15, 0.2 x A
+      rate_i: [40.0, 40.0, 2.0]          # MC_*RATE_I 0.2, 0.2, 0.1 x A
+      rate_d: [0.6, 0.6, 0.0]            # MC_*RATE_D 0.003, 0.003, 0 x A
+      rate_i_max_rad_s2: [60.0, 60.0, 6.0]  # MC_*R_INT_LIM 0.3 x A
+      rate_d_cutoff_hz: 30.0             # IMU_DGYRO_CUTOFF
+plant:
+  f450:
+    mass_kg: 1.5                                  # f450-params: 1.2-1.7 kg (AirSim Flamewheel 1.635, ctu-mrs 1.7)
+    inertia_kgm2: [0.015, 0.015, 0.027]           # f450-params: Ixx/Iyy 0.013-0.029; Izz 0.015-0.055, 1.5-2 x Ixx
+    arm_length_m: 0.225                           # f450-params: AirSim, ctu-mrs (0.23 in one model)
+    rotor_thrust_coeff_n_per_rad2_s2: 1.1e-5      # f450-params: 10" prop, 0.93-1.42e-5 (ctu-mrs 1.2216e-7 N/rpm^2)
+    rotor_torque_coeff_nm_per_rad2_s2: 1.87e-7    # f450-params: torque/thrust 0.017 m x 1.1e-5 (range 1.5-2.6e-7)
+    rotor_speed_max_rad_s: 950.0                  # f450-params: 3S, 950-1000 rad/s (ctu-mrs 9068 rpm); 9.93 N a motor
+    rotor_speed_min_rad_s: 0.0                    # assumed: no idle floor (PX4's idle is a throttle setting, not in f450-params)
+    motor_time_constant_s: 0.03                   # f450-params: ctu-mrs 0.03 s (PX4 Gazebo 0.0125 up / 0.025 down)
+    drag_linear_ns_m: [0.25, 0.25, 0.25]          # f450-params: 0.2-0.3 N s/m (4 rotors x 1e-4 x hover 578 rad/s = 0.23)
+    drag_quadratic_ns2_m2: 0.03                   # f450-params: 0.01-0.05 N s^2/m^2 (ctu-mrs)
+    # Yaw: derived from the same rotor drag (1e-4 N/(m/s)/(rad/s), f450-params) acting on each rotor's
+    # in-plane speed r L: k3 = 4 x 578 rad/s x 1e-4 x 0.225^2 = 0.012. Roll/pitch: assumed, same order
+    # (rotor drag does not act on axial motion; inflow damping is not in f450-params).
+    drag_rotational_nms_rad: [0.01, 0.01, 0.012]
+    gravity_mps2: 9.81
+    sensor_noise:
+      position_m: 0.005        # f450-params: motion capture 1-10 mm (GPS 0.5-1 m would hide the paper's 0.05 m claims)
+      velocity_mps: 0.02       # assumed: an EKF velocity from motion capture; not in f450-params
+      attitude_rad: 0.003      # assumed: EKF attitude; not in f450-params
+      rate_rad_s: 0.002        # derived: gyro 2e-4 rad/s/sqrt(Hz) (Gazebo iris IMU) x sqrt(100 Hz Nyquist at 200 Hz)

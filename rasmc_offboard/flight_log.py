@@ -1,0 +1,133 @@
+"""The crash-safe flight log: one JSON object per line, handed to the OS at least every 100 ms.
+
+Why JSON Lines: a line is complete or it is not, so a log cut by SIGKILL or a power loss
+reads back up to its last whole line; anything can read it (``jq``, pandas, a text editor).
+Rows are written to the OS (not just Python's buffer) whenever ``flush_interval_s`` has
+passed since the last flush, so a killed process loses at most that much; an ``fsync`` every
+``fsync_interval_s`` bounds what a power cut can take.
+
+Line kinds: one ``header`` (what was flown: scenario, controller, profile, phases), then
+``step`` rows (every control step) and ``event`` rows (state transitions, failsafes, faults).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+FORMAT_VERSION = 1
+
+
+def _finite_or_none(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite_or_none(v) for v in value]
+    return value
+
+
+class FlightLog:
+    """Append-only writer. ``clock`` is injectable so tests need not sleep."""
+
+    def __init__(self, path: str | Path, header: dict[str, Any], *, flush_interval_s: float = 0.05,
+                 fsync_interval_s: float = 1.0, clock=time.monotonic) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file: TextIO | None = open(self.path, "w", encoding="utf-8", buffering=1 << 16)  # noqa: SIM115
+        self._clock = clock
+        self._flush_interval = flush_interval_s
+        self._fsync_interval = fsync_interval_s
+        self._last_flush = self._last_fsync = clock()
+        self.rows = 0
+        self._write({"kind": "header", "format": FORMAT_VERSION, "wall_time_unix": time.time(), **header})
+        self.flush(sync=True)
+
+    def _write(self, row: dict[str, Any]) -> None:
+        if self._file is None:
+            return
+        self._file.write(json.dumps(_finite_or_none(row), separators=(",", ":")) + "\n")
+        self.rows += 1
+        now = self._clock()
+        if now - self._last_flush >= self._flush_interval:
+            self.flush(sync=now - self._last_fsync >= self._fsync_interval)
+
+    def step(self, row: dict[str, Any]) -> None:
+        self._write({"kind": "step", **row})
+
+    def event(self, name: str, t: float | None, **fields: Any) -> None:
+        """Events are rare and matter: each is handed to the OS at once."""
+        self._write({"kind": "event", "event": name, "t": t, **fields})
+        self.flush()
+
+    def flush(self, sync: bool = False) -> None:
+        if self._file is None:
+            return
+        self._file.flush()
+        self._last_flush = self._clock()
+        if sync:
+            os.fsync(self._file.fileno())
+            self._last_fsync = self._last_flush
+
+    def close(self) -> None:
+        if self._file is not None:
+            self.flush(sync=True)
+            self._file.close()
+            self._file = None
+
+
+@dataclass
+class LogContents:
+    header: dict[str, Any]
+    steps: list[dict[str, Any]] = field(default_factory=list)
+    events: list[dict[str, Any]] = field(default_factory=list)
+    truncated: bool = False  # the last line was cut (the writer was killed mid-line)
+    bad_lines: int = 0  # lines that are not JSON objects, other than a cut last line
+
+
+class FlightLogError(ValueError):
+    """The file is not a flight log at all (no header)."""
+
+
+def read_flight_log(path: str | Path) -> LogContents:
+    """Read every whole line; a cut last line is noted, not fatal."""
+    text = Path(path).read_text(encoding="utf-8", errors="replace")
+    lines = text.split("\n")
+    cut = bool(lines and lines[-1])  # no trailing newline: the writer died mid-line
+    if not cut:
+        lines = lines[:-1]
+    contents: LogContents | None = None
+    bad = 0
+    for i, line in enumerate(lines):
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            if i == len(lines) - 1 and cut:
+                break
+            bad += 1
+            continue
+        if not isinstance(row, dict):
+            bad += 1
+            continue
+        kind = row.get("kind")
+        if kind == "header" and contents is None:
+            contents = LogContents(header=row)
+        elif contents is None:
+            raise FlightLogError(f"{path}: not a flight log (first line is not a header)")
+        elif kind == "step":
+            contents.steps.append(row)
+        elif kind == "event":
+            contents.events.append(row)
+        else:
+            bad += 1
+    if contents is None:
+        raise FlightLogError(f"{path}: not a flight log (no header line)")
+    contents.truncated = cut
+    contents.bad_lines = bad
+    return contents

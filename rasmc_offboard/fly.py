@@ -1,0 +1,95 @@
+"""``rasmc-offboard fly``: open the link and the logs, run the node, summarise the flight.
+
+Every flight writes, under ``--log-dir``, ``<stamp>-<scenario>.jsonl`` (the flight log,
+``flight_log.py``) and ``<stamp>-<scenario>.tlog`` (all MAVLink traffic, pymavlink's format).
+The summary (``summary``) is what ``sitl`` merges into its JSON.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+from rasmc_offboard.flight_log import FlightLog
+from rasmc_offboard.link import MavlinkLink
+from rasmc_offboard.node import FlyOptions, NodeError, OffboardNode
+
+
+def _percentiles_ms(values: list[float]) -> dict[str, float | None]:
+    if not values:
+        return {"p50": None, "p99": None, "max": None}
+    ordered = sorted(values)
+
+    def pick(q: float) -> float:
+        return ordered[min(len(ordered) - 1, int(q * (len(ordered) - 1) + 0.5))] * 1000.0
+
+    return {"p50": pick(0.5), "p99": pick(0.99), "max": ordered[-1] * 1000.0}
+
+
+def _jitter(ticks: list[float], period_s: float) -> list[float]:
+    return [abs((b - a) - period_s) for a, b in zip(ticks, ticks[1:])]
+
+
+def log_paths(log_dir: Path, scenario: str) -> tuple[Path, Path]:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    base = log_dir / f"{stamp}-{scenario}"
+    return base.with_suffix(".jsonl"), base.with_suffix(".tlog")
+
+
+def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
+    stats = node.stats
+    period = 1.0 / node.control_hz
+    jitter = _percentiles_ms(_jitter(stats.tick_wall_s, period))
+    override = node.override_detected
+    return {
+        "outcome": {"reason": node.outcome.reason, "detail": node.outcome.detail},
+        "link": {
+            "telemetry_received": stats.telemetry_received, "setpoints_sent": stats.setpoints_sent,
+            "rejected_frames": node.link.stats.rejected_frames, "foreign_dropped": node.link.stats.foreign_dropped,
+            "telemetry_rejected": dict(node.telemetry.rejected),
+            "nonfinite_setpoints_blocked": stats.nonfinite_setpoints_blocked,
+            "latency_ms": _percentiles_ms(stats.latency_s),
+            "loop_jitter_ms": {"p50": jitter["p50"], "p99": jitter["p99"]},
+            "lockstep": node.lockstep,
+        },
+        "failsafe": {k: node.failsafe.get(k) for k in ("triggered", "reason", "t_s", "detection_latency_s")},
+        "pilot_override": {"detected": override is not None, "t_s": override[0] if override else None},
+        "hover_thrust": {"final": node.hover.hover, "updates": node.hover.updates},
+        "logs": {"flight_log": str(flight_log), "tlog": str(tlog)},
+        "mean_latency_ms": statistics.fmean(stats.latency_s) * 1000.0 if stats.latency_s else None,
+    }
+
+
+async def fly(opts: FlyOptions) -> tuple[dict[str, Any], int]:
+    """Fly once; returns the summary and the exit code (0 flown or safely handed back, 1 failed)."""
+    flight_log, tlog = log_paths(Path(opts.log_dir), opts.scenario.name)
+    node_cfg = opts.profile.node
+    header = {"scenario": opts.scenario.name, "controller": opts.controller, "profile": opts.profile.name,
+              "autopilot": opts.autopilot, "setpoint": opts.setpoint, "auto": opts.auto, "url": opts.url,
+              "phases": [{"name": p.name, "start_s": p.start_s, "end_s": p.end_s} for p in opts.scenario.phases],
+              "first_event_s": opts.scenario.first_event_s(), "duration_s": opts.scenario.duration_s}
+    log = FlightLog(flight_log, header)
+    link = await MavlinkLink.open(opts.url, source_system=node_cfg.source_system,
+                                  source_component=node_cfg.source_component, target_system=node_cfg.target_system,
+                                  target_component=node_cfg.target_component,
+                                  signing_key_file=node_cfg.signing_key_file, tlog_path=str(tlog))
+    node = OffboardNode(opts, link, log)
+    code = 0
+    try:
+        await node.run()
+    except NodeError as exc:
+        log.event("error", None, error=str(exc))
+        code = 1
+    finally:
+        await link.close()
+        result = summary(node, flight_log, tlog)
+        log.event("summary", None, **result)
+        log.close()
+    return result, code
+
+
+def run_fly(opts: FlyOptions) -> tuple[dict[str, Any], int]:
+    return asyncio.run(fly(opts))

@@ -1,0 +1,65 @@
+"""Flight-mode numbers on the wire, for both autopilots, by the names their users know.
+
+PX4: ``custom_mode = main_mode << 16 | sub_mode << 24`` (PX4 ``px4_custom_mode.h``), named
+as PX4 and QGroundControl name them (``"OFFBOARD"``, ``"AUTO.LOITER"`` is Hold).
+ArduPilot Copter: ``custom_mode`` is the mode number (``ArduCopter/mode.h``).
+"""
+
+from __future__ import annotations
+
+
+def _px4(main: int, sub: int = 0) -> int:
+    return (main << 16) | (sub << 24)
+
+
+PX4_MODES: dict[str, int] = {
+    "MANUAL": _px4(1), "ALTCTL": _px4(2), "POSCTL": _px4(3),
+    "AUTO.READY": _px4(4, 1), "AUTO.TAKEOFF": _px4(4, 2), "AUTO.LOITER": _px4(4, 3), "AUTO.MISSION": _px4(4, 4),
+    "AUTO.RTL": _px4(4, 5), "AUTO.LAND": _px4(4, 6), "AUTO.PRECLAND": _px4(4, 9),
+    "ACRO": _px4(5), "OFFBOARD": _px4(6), "STABILIZED": _px4(7),
+}
+
+ARDUPILOT_MODES: dict[str, int] = {
+    "STABILIZE": 0, "ACRO": 1, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "CIRCLE": 7,
+    "LAND": 9, "POSHOLD": 16, "BRAKE": 17, "GUIDED_NOGPS": 20,
+}
+
+MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+MAV_AUTOPILOT_PX4 = 12
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+
+
+def table(autopilot: str) -> dict[str, int]:
+    return PX4_MODES if autopilot == "px4" else ARDUPILOT_MODES
+
+
+def mode_name(autopilot: str, base_mode: int, custom_mode: int) -> str:
+    """The mode a HEARTBEAT announces, or ``UNKNOWN(n)`` (custom_mode is only valid with bit 1 set)."""
+    if not base_mode & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        return "UNKNOWN"
+    for name, number in table(autopilot).items():
+        if number == custom_mode:
+            return name
+    return f"UNKNOWN({custom_mode})"
+
+
+def do_set_mode_params(autopilot: str, name: str) -> tuple[float, float, float]:
+    """param1..3 of MAV_CMD_DO_SET_MODE for ``name``."""
+    number = table(autopilot)[name]
+    if autopilot == "px4":
+        return (float(MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float((number >> 16) & 0xFF), float((number >> 24) & 0xFF))
+    return (float(MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(number), 0.0)
+
+
+def offboard_mode(autopilot: str) -> str:
+    """The mode in which the autopilot follows our attitude setpoints."""
+    return "OFFBOARD" if autopilot == "px4" else "GUIDED_NOGPS"
+
+
+def hold_mode(autopilot: str) -> str:
+    return "AUTO.LOITER" if autopilot == "px4" else "LOITER"
+
+
+def land_mode(autopilot: str) -> str:
+    return "AUTO.LAND" if autopilot == "px4" else "LAND"

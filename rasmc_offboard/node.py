@@ -1,0 +1,492 @@
+"""The offboard node: MAVLink telemetry in, the dual-loop RASMC, setpoints out, safely.
+
+States (each transition logged): ``connecting`` -> ``waiting_healthy`` -> ``proof_of_life``
+-> ``in_control`` -> ``handing_back`` -> ``done``.
+
+Field use (the default): the node never arms or changes mode by itself. It streams
+proof-of-life setpoints, takes over when the pilot switches to OFFBOARD, flies the scenario's
+trajectory relative to where control began, and hands back (Hold) when it ends. With
+``auto`` (bench and SITL) it arms, enters OFFBOARD itself, flies from the ground, lands and
+disarms.
+
+Timing: one receive loop handles every message. Each ATTITUDE sample is a control tick
+(the bridge's lockstep tick, or the stream requested at the control rate): the tick's
+setpoint is computed from the telemetry's own ``time_boot_ms`` and sent at once, stamped
+with it (``docs/lockstep.md``). The position loop runs on the ticks that fall on its period.
+Commands (arm, mode) are awaited by the mission coroutine and never block a tick.
+
+Safety: telemetry timeout -> stop streaming and command Hold/Land; rejected telemetry
+(stale, reordered, non-finite, out of envelope) is never used; geofence and a sustained
+tracking-error guard -> Hold; a non-finite setpoint is never sent (the last good one goes
+instead, and is counted); pilot override (the mode leaves OFFBOARD without us asking) -> stop,
+log, never ask for OFFBOARD again in this flight; SIGTERM/SIGINT -> hand back, flush, exit 0.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+import signal
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from rasmc_offboard import modes
+from rasmc_offboard.autopilot_client import MAV_RESULT_ACCEPTED, AutopilotClient, CommandError
+from rasmc_offboard.controllers.factory import make_controller
+from rasmc_offboard.flight_log import FlightLog
+from rasmc_offboard.hover_thrust import HoverThrustEstimator
+from rasmc_offboard.profile import Profile
+from rasmc_offboard.safety import TelemetryWatchdog, TrackingGuard, all_finite, geofence_breach
+from rasmc_offboard.scenario import Scenario
+from rasmc_offboard.setpoints import Setpoint, encode
+from rasmc_offboard.telemetry import TelemetryFilter
+from rasmc_offboard.trajectories import make_trajectory
+from rasmc_offboard.types import AttitudeTarget, BodyTorques, Reference, VehicleState
+
+LOCKSTEP_COMMAND = 31010  # MAV_CMD_USER_1, see docs/lockstep.md
+PROOF_OF_LIFE_S = 1.2  # PX4 wants about 1 s of >= 2 Hz setpoints before OFFBOARD
+OFFBOARD_CONFIRM_S = 1.0
+LAND_TIMEOUT_S = 60.0
+GRACE_AFTER_OVERRIDE_S = 1.0
+
+
+class Phase(str, Enum):
+    CONNECTING = "connecting"
+    WAITING_HEALTHY = "waiting_healthy"
+    PROOF_OF_LIFE = "proof_of_life"
+    IN_CONTROL = "in_control"
+    HANDING_BACK = "handing_back"
+    DONE = "done"
+
+
+@dataclass
+class FlyOptions:
+    url: str
+    profile: Profile
+    scenario: Scenario
+    controller: str = "rasmc"
+    autopilot: str = "px4"
+    setpoint: str = "attitude"
+    log_dir: Path = Path("logs")
+    auto: bool = False
+
+
+@dataclass
+class NodeStats:
+    telemetry_received: int = 0
+    setpoints_sent: int = 0
+    nonfinite_setpoints_blocked: int = 0
+    latency_s: list[float] = field(default_factory=list)
+    tick_wall_s: list[float] = field(default_factory=list)
+
+
+@dataclass
+class Outcome:
+    reason: str = "done"  # done | failsafe | override | signal | error
+    detail: str = ""
+    t_s: float | None = None  # scenario time of the event
+    wall: float | None = None  # companion monotonic time of the event
+
+
+class NodeError(RuntimeError):
+    """The flight could not go ahead (no vehicle, refused command, unusable configuration)."""
+
+
+class OffboardNode:
+    def __init__(self, opts: FlyOptions, link: Any, log: FlightLog) -> None:
+        self.opts = opts
+        self.link = link
+        self.log = log
+        prof = opts.profile
+        self.client = AutopilotClient(link, opts.autopilot, prof.node.target_system, prof.node.target_component)
+        self.target = (prof.node.target_system, prof.node.target_component)
+        self.ctrl = make_controller(opts.controller, prof)
+        self.trajectory = make_trajectory(opts.scenario.trajectory)
+        self.telemetry = TelemetryFilter()
+        self.watchdog = TelemetryWatchdog(prof.safety.telemetry_timeout_s)
+        self.guard = TrackingGuard(prof.safety.tracking_error_max_m, prof.safety.tracking_error_time_s,
+                                   prof.safety.tracking_guard_after_s)
+        self.hover = HoverThrustEstimator(prof.vehicle.hover_thrust_normalised, prof.vehicle.gravity_mps2)
+        self.stats = NodeStats()
+        self.phase = Phase.CONNECTING
+        self.streaming = False
+        self.lockstep = False
+        self.control_hz = prof.loops.attitude_hz if opts.setpoint == "actuator" else prof.loops.position_hz
+        self.position_period_ms = round(1000.0 / prof.loops.position_hz)
+        self.t0_ms: int | None = None
+        self.origin = (0.0, 0.0, 0.0)  # the trajectory is flown relative to where control began
+        self.yaw_offset = 0.0  # and relative to the heading then
+        self.target_cmd: AttitudeTarget | None = None
+        self.last_position_ms: int | None = None
+        self.last_setpoint: Setpoint | None = None
+        self.last_thrust_norm = 0.0
+        self.last_velocity: tuple[int, float] | None = None
+        self.offboard_pending: asyncio.Future[int] | None = None
+        self.want_offboard = False
+        self.override_detected: tuple[float | None, float] | None = None
+        self.offboard_requests_after_override = 0
+        self.requested_mode: str | None = None
+        self.finished = asyncio.Event()
+        self.outcome = Outcome()
+        self.failsafe: dict[str, Any] = {"triggered": False, "reason": None, "t_s": None, "detection_latency_s": None}
+
+    # --- the state machine ------------------------------------------------------------------
+
+    def _set_phase(self, phase: Phase, why: str = "") -> None:
+        if phase != self.phase:
+            self.log.event("phase", self._scenario_time(), from_=self.phase.value, to=phase.value, why=why)
+            self.phase = phase
+
+    def _finish(self, reason: str, detail: str = "") -> None:
+        if self.finished.is_set():
+            return
+        self.outcome = Outcome(reason, detail, self._scenario_time(), time.monotonic())
+        self.log.event("finish", self._scenario_time(), reason=reason, detail=detail)
+        self.finished.set()
+
+    def _scenario_time(self) -> float | None:
+        t = self.telemetry.attitude_time_s
+        if self.t0_ms is None or t is None:
+            return None
+        return t - self.t0_ms / 1000.0
+
+    # --- receive loop -----------------------------------------------------------------------
+
+    async def receive_loop(self) -> None:
+        while True:
+            msg = await self.link.recv()
+            if msg is None:
+                continue
+            self._dispatch(msg, time.monotonic())
+
+    def _dispatch(self, msg: Any, received: float) -> None:
+        kind = msg.get_type()
+        if kind == "ATTITUDE":
+            self._on_tick(msg, received)
+        elif kind == "LOCAL_POSITION_NED":
+            if self.telemetry.position_msg(msg.time_boot_ms, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz):
+                self.stats.telemetry_received += 1
+                self._update_hover_estimate(msg.time_boot_ms, msg.vz)
+        else:
+            new_mode = self.client.handle(msg)
+            if new_mode is not None:
+                self._on_mode_change(new_mode)
+
+    def _on_mode_change(self, new_mode: str) -> None:
+        offboard = modes.offboard_mode(self.opts.autopilot)
+        previous = self.client.status.mode_changes[-1][0]
+        self.log.event("mode", self._scenario_time(), from_=previous, to=new_mode)
+        if previous == offboard and new_mode != offboard and new_mode != self.requested_mode \
+                and self.override_detected is None and self.phase in (Phase.IN_CONTROL, Phase.PROOF_OF_LIFE):
+            self.override_detected = (self._scenario_time(), time.monotonic())
+            self.log.event("pilot_override", self._scenario_time(), mode=new_mode)
+            self._stop_streaming("pilot override")
+            self._finish("override", f"mode changed to {new_mode} without the node asking")
+        elif new_mode == offboard and self.phase == Phase.PROOF_OF_LIFE and not self.opts.auto \
+                and self.override_detected is None:
+            self.want_offboard = False
+            self._take_control("the pilot selected OFFBOARD")
+
+    def _take_control(self, why: str) -> None:
+        self.t0_ms = None  # set at the next tick, from its own timestamp
+        self._set_phase(Phase.IN_CONTROL, why)
+
+    def _update_hover_estimate(self, time_boot_ms: int, vz_ned: float) -> None:
+        previous, self.last_velocity = self.last_velocity, (time_boot_ms, vz_ned)
+        if previous is None or self.phase != Phase.IN_CONTROL:
+            return
+        dt = (time_boot_ms - previous[0]) / 1000.0
+        att = self.telemetry.attitude
+        if dt <= 0.0 or att is None:
+            return
+        accel_up = -(vz_ned - previous[1]) / dt
+        self.hover.update(dt, self.last_thrust_norm, accel_up, att[0], att[1])
+
+    # --- ticks ------------------------------------------------------------------------------
+
+    def _on_tick(self, msg: Any, received: float) -> None:
+        ok = self.telemetry.attitude_msg(msg.time_boot_ms, msg.roll, msg.pitch, msg.yaw, msg.rollspeed,
+                                         msg.pitchspeed, msg.yawspeed)
+        if ok:
+            self.stats.telemetry_received += 1
+            self.watchdog.feed(received)
+        if not self.streaming:
+            return
+        state = self.telemetry.state() if ok else None
+        if self.want_offboard and state is not None:
+            self._request_offboard_now()
+        if self.phase == Phase.IN_CONTROL and state is not None:
+            sp = self._control_step(msg.time_boot_ms, state)
+        elif self.phase == Phase.IN_CONTROL and self.last_setpoint is not None:
+            sp = self.last_setpoint  # a rejected sample: hold the last command for one tick
+        else:
+            sp = self._proof_of_life(state)
+        if self.streaming:
+            self._send(sp, msg.time_boot_ms, received)
+
+    def _request_offboard_now(self) -> None:
+        """Ask for OFFBOARD at this tick, before this tick's setpoint, and take control from it."""
+        self.want_offboard = False
+        self.requested_mode = modes.offboard_mode(self.opts.autopilot)
+        self.offboard_pending = self.client.begin_command(
+            mavlink.MAV_CMD_DO_SET_MODE, *modes.do_set_mode_params(self.opts.autopilot, self.requested_mode))
+        self._take_control("OFFBOARD requested (--auto)")
+
+    def _proof_of_life(self, state: VehicleState | None) -> Setpoint:
+        """Level at the current heading: idle on the ground, hover thrust in the air."""
+        yaw = state.psi if state is not None else 0.0
+        airborne = self.client.status.armed and not self.client.status.on_ground
+        thrust = self.hover.hover if airborne else 0.0
+        self.last_thrust_norm = thrust
+        return Setpoint(self.opts.setpoint, thrust, 0.0, 0.0, yaw)
+
+    def _control_step(self, time_boot_ms: int, state: VehicleState) -> Setpoint:
+        prof, scn = self.opts.profile, self.opts.scenario
+        if self.t0_ms is None:
+            self.t0_ms = time_boot_ms
+            init = scn.initial.position_m
+            self.origin = (state.x - init[0], state.y - init[1], state.z - init[2])
+            self.yaw_offset = state.psi - scn.initial.yaw_rad
+            self.ctrl.reset()
+            self.last_position_ms = None
+            self.log.event("control_start", 0.0, position=[state.x, state.y, state.z], origin=list(self.origin))
+        tau = (time_boot_ms - self.t0_ms) / 1000.0
+        if tau >= scn.duration_s:
+            self._finish("done", "trajectory complete")
+        ref = self._reference(tau)
+        due = self.last_position_ms is None or time_boot_ms - self.last_position_ms >= self.position_period_ms - 0.5
+        if due or self.target_cmd is None:
+            self.target_cmd = self.ctrl.position.update(tau, state, ref)
+            self.last_position_ms = time_boot_ms
+            self._safety_checks(tau, state, ref)
+        target = self.target_cmd
+        torques = BodyTorques()
+        if self.opts.setpoint == "actuator":
+            torques = self.ctrl.attitude.update(tau, state, target)
+        thrust = self.hover.normalised(target.thrust_n, prof.vehicle.mass_kg)
+        self.last_thrust_norm = thrust
+        tmax = prof.limits.torque_max_nm
+        sp = Setpoint(self.opts.setpoint, thrust, target.roll, target.pitch, target.yaw,
+                      (torques.roll / tmax[0], torques.pitch / tmax[1], torques.yaw / tmax[2]))
+        self._log_step(tau, state, ref, target, torques, thrust)
+        return sp
+
+    def _reference(self, tau: float) -> Reference:
+        ref = self.trajectory(min(tau, self.opts.scenario.duration_s))
+        ox, oy, oz = self.origin
+        ref.x += ox
+        ref.y += oy
+        ref.z += oz
+        ref.psi += self.yaw_offset
+        return ref
+
+    def _safety_checks(self, tau: float, state: VehicleState, ref: Reference) -> None:
+        safety = self.opts.profile.safety
+        init = self.opts.scenario.initial.position_m
+        start = (init[0] + self.origin[0], init[1] + self.origin[1], init[2] + self.origin[2])
+        reason = geofence_breach(safety.geofence, state, start)
+        error = math.dist((state.x, state.y, state.z), (ref.x, ref.y, ref.z))
+        reason = reason or self.guard.update(tau, error)
+        if reason:
+            self.trigger_failsafe(reason, hand_back="hold")
+
+    def _send(self, sp: Setpoint, time_boot_ms: int, received: float) -> None:
+        if not all_finite(*sp.values()):
+            self.stats.nonfinite_setpoints_blocked += 1
+            self.log.event("nonfinite_setpoint_blocked", self._scenario_time())
+            if self.last_setpoint is None:
+                return
+            sp = self.last_setpoint
+        self.link.send(encode(self.link.mav, sp, time_boot_ms, self.target))
+        self.last_setpoint = sp
+        now = time.monotonic()
+        self.stats.setpoints_sent += 1
+        self.stats.latency_s.append(now - received)
+        self.stats.tick_wall_s.append(now)
+
+    def _log_step(self, tau: float, state: VehicleState, ref: Reference, target: AttitudeTarget,
+                  torques: BodyTorques, thrust_norm: float) -> None:
+        self.log.step({
+            "t": tau, "state": list(state.as_tuple()),
+            "ref": [ref.x, ref.y, ref.z, ref.vx, ref.vy, ref.vz, ref.psi],
+            "cmd": [target.roll, target.pitch, target.yaw], "thrust_n": target.thrust_n, "thrust_norm": thrust_norm,
+            "torques": [torques.roll, torques.pitch, torques.yaw], "estimates": self.ctrl.estimates(),
+            "hover_thrust": self.hover.hover,
+            "link": {"telemetry": self.stats.telemetry_received, "setpoints": self.stats.setpoints_sent,
+                     "rejected_frames": self.link.stats.rejected_frames},
+        })
+
+    # --- safety -----------------------------------------------------------------------------
+
+    def _stop_streaming(self, why: str) -> None:
+        if self.streaming:
+            self.streaming = False
+            self.log.event("streaming_stopped", self._scenario_time(), why=why)
+            if self.lockstep:
+                self.client.send_command(LOCKSTEP_COMMAND, 0.0)  # detach: the bridge runs on in real time
+
+    def trigger_failsafe(self, reason: str, hand_back: str | None = None, latency_s: float | None = None) -> None:
+        if self.failsafe["triggered"] or self.finished.is_set():
+            return
+        self.failsafe = {"triggered": True, "reason": reason, "t_s": self._scenario_time(),
+                         "detection_latency_s": latency_s, "action": hand_back or self.opts.profile.safety.failsafe_action}
+        self.log.event("failsafe", self._scenario_time(), reason=reason, action=self.failsafe["action"])
+        self._stop_streaming(reason)
+        self._finish("failsafe", reason)
+
+    async def watchdog_loop(self) -> None:
+        """The wall-clock side of safety: a silent link has no timestamps of its own."""
+        while True:
+            await asyncio.sleep(0.02)
+            if self.streaming and self.phase == Phase.IN_CONTROL:
+                now = time.monotonic()
+                reason = self.watchdog.expired(now)
+                if reason:
+                    # from the last sample that arrived to now: how long the node flew blind
+                    self.trigger_failsafe(reason, latency_s=now - self.watchdog.last)
+
+    # --- the mission ------------------------------------------------------------------------
+
+    async def connect(self) -> None:
+        timeout = self.opts.profile.node.connect_timeout_s
+        try:
+            await asyncio.wait_for(self.client.first_heartbeat, timeout)
+        except TimeoutError:
+            raise NodeError(f"no HEARTBEAT from system {self.target[0]} component {self.target[1]} "
+                            f"on {self.opts.url} within {timeout:g} s") from None
+        self.log.event("connected", None, mode=self.client.status.mode)
+
+    async def setup(self) -> None:
+        """Parameters, stream rates, then lockstep (last: simulated time starts when we attach)."""
+        prof = self.opts.profile
+        if self.opts.autopilot == "px4":
+            hover = await self.client.read_param("MPC_THR_HOVER")
+            if hover is not None and 0.05 < hover < 0.95:
+                self.hover.hover = hover
+            self.log.event("hover_thrust_seed", None, value=self.hover.hover,
+                           source="MPC_THR_HOVER" if hover is not None else "profile")
+        elif self.opts.setpoint == "attitude":
+            options = await self.client.read_param("GUID_OPTIONS")
+            if options is None or not int(options) & 8:
+                raise NodeError("ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate unless GUID_OPTIONS "
+                                "bit 3 (value 8) is set; set GUID_OPTIONS to include 8 (then reboot) or use "
+                                "--setpoint actuator")
+        for message_id, rate in ((mavlink.MAVLINK_MSG_ID_ATTITUDE, self.control_hz),
+                                 (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, prof.loops.position_hz),
+                                 (mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 5.0),
+                                 (mavlink.MAVLINK_MSG_ID_SYS_STATUS, 5.0)):
+            result = await self.client.set_message_interval(message_id, rate)
+            if result != MAV_RESULT_ACCEPTED:
+                self.log.event("message_interval_refused", None, message=message_id, result=result)
+        result = await self.client.command(LOCKSTEP_COMMAND, 1.0, self.control_hz, retries=2)
+        self.lockstep = result == MAV_RESULT_ACCEPTED
+        self.log.event("timing", None, lockstep=self.lockstep, control_hz=self.control_hz)
+        self.streaming = True
+
+    async def wait_healthy(self) -> None:
+        self._set_phase(Phase.WAITING_HEALTHY)
+        while not (self.client.status.healthy and self.telemetry.state() is not None):
+            await asyncio.sleep(0.01)
+        self._set_phase(Phase.PROOF_OF_LIFE, "vehicle healthy")
+
+    async def _telemetry_seconds(self, seconds: float) -> None:
+        """Wait ``seconds`` of the autopilot's time (fast in lockstep, real time otherwise)."""
+        start = self.telemetry.attitude_time_s or 0.0
+        while (self.telemetry.attitude_time_s or 0.0) - start < seconds and not self.finished.is_set():
+            await asyncio.sleep(0.002)
+
+    async def fly_auto(self) -> None:
+        await self.client.command_ok(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, what="arming")
+        self.log.event("armed", None)
+        await self._telemetry_seconds(PROOF_OF_LIFE_S)
+        self.want_offboard = True
+        while self.offboard_pending is None and not self.finished.is_set():
+            await asyncio.sleep(0.002)
+        if self.offboard_pending is None:
+            return
+        result = await asyncio.wait_for(self.offboard_pending, 3.0)
+        if result != MAV_RESULT_ACCEPTED:
+            raise NodeError(f"OFFBOARD refused: {result}")
+
+    async def hand_back(self) -> None:
+        """After the trajectory, a failsafe or a signal: leave the vehicle in a safe mode."""
+        self._set_phase(Phase.HANDING_BACK, self.outcome.reason)
+        reason = self.outcome.reason
+        if reason == "override":
+            await asyncio.sleep(GRACE_AFTER_OVERRIDE_S)  # the pilot has it; we only watch
+            return
+        if self.phase_was_in_control():
+            action = self.failsafe.get("action") if reason == "failsafe" else None
+            land = (self.opts.auto and reason == "done") or action == "land"
+            mode = modes.land_mode(self.opts.autopilot) if land else modes.hold_mode(self.opts.autopilot)
+            self.requested_mode = mode
+            try:
+                await self.client.command_ok(mavlink.MAV_CMD_DO_SET_MODE,
+                                             *modes.do_set_mode_params(self.opts.autopilot, mode), what=f"mode {mode}")
+                self.log.event("handed_back", self._scenario_time(), mode=mode)
+            except CommandError as exc:
+                self.log.event("hand_back_failed", self._scenario_time(), error=str(exc))
+                return
+            if land and self.opts.auto:
+                await self._land_and_disarm()
+
+    def phase_was_in_control(self) -> bool:
+        return self.t0_ms is not None
+
+    async def _land_and_disarm(self) -> None:
+        deadline = time.monotonic() + LAND_TIMEOUT_S
+        while not (self.client.status.on_ground or not self.client.status.armed) and time.monotonic() < deadline:
+            await asyncio.sleep(0.01)
+        if self.client.status.armed:
+            with contextlib.suppress(CommandError):
+                await self.client.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
+        self.log.event("landed", self._scenario_time(), armed=self.client.status.armed)
+
+    async def run(self) -> Outcome:
+        receiver = asyncio.create_task(self.receive_loop())
+        watchdog = asyncio.create_task(self.watchdog_loop())
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            with contextlib.suppress(NotImplementedError, RuntimeError):
+                loop.add_signal_handler(sig, self._finish, "signal", signal.Signals(sig).name)
+        try:
+            await self.connect()
+            await self.setup()
+            await self._until_finished(self.wait_healthy())
+            if self.opts.auto:
+                await self._until_finished(self.fly_auto())
+            await self.finished.wait()
+            await self.hand_back()
+        except (NodeError, CommandError) as exc:
+            self._finish("error", str(exc))
+            raise NodeError(str(exc)) from exc
+        finally:
+            self._stop_streaming(self.outcome.reason)
+            self._set_phase(Phase.DONE, self.outcome.reason)
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                with contextlib.suppress(NotImplementedError, RuntimeError):
+                    loop.remove_signal_handler(sig)
+            for task in (receiver, watchdog):
+                task.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await task
+        return self.outcome
+
+    async def _until_finished(self, step: Any) -> None:
+        """Run ``step`` unless the flight ends first (signal, failsafe, override)."""
+        task = asyncio.ensure_future(step)
+        stop = asyncio.ensure_future(self.finished.wait())
+        done, _ = await asyncio.wait({task, stop}, return_when=asyncio.FIRST_COMPLETED)
+        if task not in done:
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+        else:
+            stop.cancel()
+            task.result()
