@@ -76,8 +76,9 @@ controllers:
   # w_a >= 3 w_p; the pick is the lowest RMS position error over the nominal phase (2-5 s) of
   # paper_helix flown on the f450 plant with this profile's sensor noise (seed 0), among points whose
   # disturbance phase (5-10 s) stays below 1 m. (Its fault phase, 2 N m of torque bias, is 8x the yaw
-  # authority and no controller survives it.) Without the cascade rule the search runs to w_a <= w_p,
-  # which tracks by the filter's feed-forward alone and loses the vehicle under motor_loss_30.
+  # authority and no controller survives it.) Without the cascade rule the search runs to w_a <= w_p
+  # (LQR: (3.5, 3)), tracking by the filter's feed-forward alone; LQR at w_a = 5 already loses the
+  # vehicle in motor_loss_30.
   adrc:
     # Picked (w_p, w_a) = (2.5, 8), w_o = 4 w_c: nominal RMS 0.049 m.
     position_bandwidth_rad_s: [2.5, 2.5, 2.5]
@@ -85,26 +86,29 @@ controllers:
     attitude_bandwidth_rad_s: [8.0, 8.0, 8.0]
     attitude_observer_bandwidth_rad_s: [32.0, 32.0, 32.0]
   lqr:
-    # R = 1, Q = diag(w^4, 2 w^2): a double pole at -w (see config/paper.yaml). Picked (2.5, 8):
-    # nominal RMS 0.092 m. No integral state (as on the paper profile), so a constant bias such as
-    # motor_loss_30's leaves a steady error; position_q_integral > 0 adds one (LQI).
-    position_q_integral: [0.0, 0.0, 0.0]
-    position_q_error: [39.0625, 39.0625, 39.0625]     # 2.5^4
-    position_q_rate: [12.5, 12.5, 12.5]               # 2 x 2.5^2
+    # With the integral state (LQI): a real vehicle always has a constant bias (wind, motor wear, hover
+    # thrust), and an LQR without one leaves d / w^2 of steady error (0.59 m RMS in motor_loss_30's
+    # fault, 0.12 m in prototype_circle's wind). Q = diag(w^4 wi^2, w^4 + 2 w^2 wi^2, 2 w^2 + wi^2),
+    # R = 1 puts the poles at -w, -w, -wi with wi = w/4 (config/paper.yaml); the search above, run for
+    # this structure, picks (2.5, 8) as it does without the integral: nominal RMS 0.37 m (0.092 m
+    # without: the integral winds up in the 3.6 m start), and better in every phase of the F450 scenarios.
+    position_q_integral: [15.2587890625, 15.2587890625, 15.2587890625]   # 2.5^4 x 0.625^2
+    position_q_error: [43.9453125, 43.9453125, 43.9453125]              # 2.5^4 + 2 x 2.5^2 x 0.625^2
+    position_q_rate: [12.890625, 12.890625, 12.890625]                   # 2 x 2.5^2 + 0.625^2
     position_r: 1.0
     position_integral_max_mps2: 3.0
     attitude_q_error: [4096.0, 4096.0, 4096.0]        # 8^4
     attitude_q_rate: [128.0, 128.0, 128.0]            # 2 x 8^2
     attitude_r: 1.0
   pid:
-    # PX4 v1.14 multicopter defaults, untuned: the rate gains' A = (200, 200, 20) rad/s^2 per unit of
+    # PX4 multicopter defaults, untuned: the rate gains' A = (200, 200, 20) rad/s^2 per unit of
     # normalised torque is PX4's F450 reference airframe (rasmc_offboard/controllers/pid.py).
     position:
       position_p: [0.95, 0.95, 1.0]      # MPC_XY_P, MPC_Z_P
       velocity_p: [1.8, 1.8, 4.0]        # MPC_XY_VEL_P_ACC, MPC_Z_VEL_P_ACC
       velocity_i: [0.4, 0.4, 2.0]        # MPC_XY_VEL_I_ACC, MPC_Z_VEL_I_ACC
       velocity_d: [0.2, 0.2, 0.0]        # MPC_XY_VEL_D_ACC, MPC_Z_VEL_D_ACC
-      velocity_d_cutoff_hz: 5.0          # MPC_VELD_LP
+      velocity_d_cutoff_hz: 5.0          # MPC_VELD_LP (PX4 up to v1.11)
       velocity_max_xy_mps: 12.0          # MPC_XY_VEL_MAX
       velocity_max_up_mps: 3.0           # MPC_Z_VEL_MAX_UP
       velocity_max_down_mps: 1.5         # MPC_Z_VEL_MAX_DN

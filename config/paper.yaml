@@ -52,3 +52,58 @@ controllers:
       sigma_initial: [0.0, 0.0, 0.0]
       sigma_max: [10.0, 10.0, 10.0]
       deadzone: 0.0
+  # Baselines. Same limits, same command filter and the same reference feed-forward as RASMC where the
+  # method has one (trajectory acceleration on position, the filter's angle/rate/acceleration on attitude;
+  # the PX4-style PID uses neither filter nor attitude feed-forward, as PX4 does not).
+  # ADRC and LQR are tuned by one procedure: a bandwidth per loop, w_p (position) and w_a (attitude),
+  # searched on the grid w_p in {1.5, 2, 2.5, 3, 3.5, 4, 5} x w_a in {10, 15, 20, 25, 30, 40, 50} rad/s
+  # with the cascade rule w_a >= 3 w_p; the pick is the lowest RMS position error over the nominal
+  # phase (2-5 s) of paper_helix, among the points whose max error stays below 1 m in its disturbance
+  # and fault phases (no divergence). w_a = 50 diverges for most w_p (the 200 Hz loop's delay).
+  # RASMC's own nominal position error dynamics, (s + 1.5)^2, are the grid's first row; they lose to
+  # faster loops for both baselines (nominal RMS 0.31 m), so matching them would make the baselines weak.
+  adrc:
+    # Gao 2003: kp = w_c^2, kd = 2 w_c; observer poles all at -w_o with w_o = 4 w_c (Gao: 3-10 x).
+    # Picked (w_p, w_a) = (3, 25): nominal RMS 0.014 m. Sensitivity: w_p >= 3.5 makes the position
+    # ESO (w_o >= 14 rad/s at 50 Hz) diverge under the 1.5 Hz disturbance or fault for several w_a.
+    position_bandwidth_rad_s: [3.0, 3.0, 3.0]
+    position_observer_bandwidth_rad_s: [12.0, 12.0, 12.0]
+    attitude_bandwidth_rad_s: [25.0, 25.0, 25.0]
+    attitude_observer_bandwidth_rad_s: [100.0, 100.0, 100.0]
+  lqr:
+    # R = 1 and Q = diag(w^4, 2 w^2) on [e, e'] make the optimal loop's poles a double pole at -w
+    # (|p(j omega)|^2 = (omega^2 + w^2)^2), so the bandwidth grid above is a grid of Q. With the integral
+    # state, Q = diag(w^4 wi^2, w^4 + 2 w^2 wi^2, 2 w^2 + wi^2) puts the poles at -w, -w, -wi; searched
+    # with wi = w/4 it lost (best nominal RMS 0.16 m: it winds up in the 3.6 m start transient), so
+    # the integral weight is 0 (no integral state). Picked (w_p, w_a) = (3.5, 30): nominal RMS 0.010 m.
+    position_q_integral: [0.0, 0.0, 0.0]
+    position_q_error: [150.0625, 150.0625, 150.0625]   # 3.5^4
+    position_q_rate: [24.5, 24.5, 24.5]                # 2 x 3.5^2
+    position_r: 1.0
+    position_integral_max_mps2: 3.0
+    attitude_q_error: [810000.0, 810000.0, 810000.0]   # 30^4
+    attitude_q_rate: [1800.0, 1800.0, 1800.0]          # 2 x 30^2
+    attitude_r: 1.0
+  pid:
+    # PX4 multicopter defaults (shared/docs/f450-params.md), untuned: what a user would otherwise fly.
+    # Velocity gains are PX4's (already m/s^2 per m/s). Rate gains are PX4's normalised-torque gains
+    # times A = (200, 200, 20) rad/s^2, the angular acceleration one unit of PX4's normalised torque
+    # gives on an F450 (rasmc_offboard/controllers/pid.py): this keeps the closed-loop rate dynamics
+    # PX4's defaults have on an F450, whatever the inertia (the paper's 1.25 kg m^2 included).
+    position:
+      position_p: [0.95, 0.95, 1.0]      # MPC_XY_P, MPC_Z_P
+      velocity_p: [1.8, 1.8, 4.0]        # MPC_XY_VEL_P_ACC, MPC_Z_VEL_P_ACC
+      velocity_i: [0.4, 0.4, 2.0]        # MPC_XY_VEL_I_ACC, MPC_Z_VEL_I_ACC
+      velocity_d: [0.2, 0.2, 0.0]        # MPC_XY_VEL_D_ACC, MPC_Z_VEL_D_ACC
+      velocity_d_cutoff_hz: 5.0          # MPC_VELD_LP (PX4 up to v1.11)
+      velocity_max_xy_mps: 12.0          # MPC_XY_VEL_MAX
+      velocity_max_up_mps: 3.0           # MPC_Z_VEL_MAX_UP
+      velocity_max_down_mps: 1.5         # MPC_Z_VEL_MAX_DN
+    attitude:
+      attitude_p: [6.5, 6.5, 2.8]        # MC_ROLL_P, MC_PITCH_P, MC_YAW_P
+      rate_max_rad_s: [3.84, 3.84, 3.49] # MC_ROLLRATE_MAX, MC_PITCHRATE_MAX 220 deg/s, MC_YAWRATE_MAX 200 deg/s
+      rate_p: [30.0, 30.0, 4.0]          # MC_*RATE_P 0.15, 0.15, 0.2 x A
+      rate_i: [40.0, 40.0, 2.0]          # MC_*RATE_I 0.2, 0.2, 0.1 x A
+      rate_d: [0.6, 0.6, 0.0]            # MC_*RATE_D 0.003, 0.003, 0 x A
+      rate_i_max_rad_s2: [60.0, 60.0, 6.0]  # MC_*R_INT_LIM 0.3 x A
+      rate_d_cutoff_hz: 30.0             # IMU_DGYRO_CUTOFF
