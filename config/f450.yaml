@@ -34,7 +34,7 @@ command_filter:
   damping: 1.0
 controllers:
   rasmc:
-    # Scaled from the paper (config/paper.yaml) as follows; the lead tunes them further.
+    # Scaled from the paper (config/paper.yaml) as follows.
     # - Attitude surfaces: the paper's c = 1.5, a = 2 (error poles 1.5, 2 rad/s) are slower than the
     #   position loop; here poles at 10 and 20 rad/s, below the motors' 33 rad/s and 1/10 of the
     #   200 Hz loop. These gains are accelerations per unit error, so inertia does not enter.
@@ -48,9 +48,13 @@ controllers:
     # - Projection bounds: drag_max about 4x the plant's values; sigma_max above the steady lumped
     #   disturbance motor_loss_30 applies (0.3 x 3.68 N x 0.159 m / 0.015 = 12 rad/s^2 roll/pitch,
     #   0.7 rad/s^2 yaw, 0.74 m/s^2 z) and wind_gust's drag (about 2 m/s^2).
+    # - Surfaces: by the baselines' procedure (below): grid position c in {1.5, 2.5, 3.5} x h in
+    #   {1.5, 2.5, 3.5} x attitude (c, a) in {(10, 20), (15, 30), (20, 40)}, picked by the lowest RMS
+    #   position error over paper_helix's nominal phase on this plant with sensor noise: c = 1.5, h = 3.5,
+    #   attitude (10, 20). (Faster gains do better in motor_loss_30 but worse from the helix's start.)
     position:
       c: [1.5, 1.5, 1.5]
-      h: [1.5, 1.5, 1.5]
+      h: [3.5, 3.5, 3.5]
       b: [0.5, 0.5, 0.5]
       gamma: [0.625, 3.125, 0.78]
       lam: [1.2, 1.2, 1.5]
