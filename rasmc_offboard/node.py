@@ -29,6 +29,7 @@ import contextlib
 import math
 import signal
 import time
+import traceback
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -41,6 +42,7 @@ from rasmc_offboard.autopilot_client import MAV_RESULT_ACCEPTED, AutopilotClient
 from rasmc_offboard.controllers.factory import make_controller
 from rasmc_offboard.flight_log import FlightLog
 from rasmc_offboard.hover_thrust import HoverThrustEstimator
+from rasmc_offboard.link import LinkClosed
 from rasmc_offboard.profile import Profile
 from rasmc_offboard.safety import TelemetryWatchdog, TrackingGuard, all_finite, geofence_breach
 from rasmc_offboard.scenario import Scenario
@@ -54,6 +56,7 @@ PROOF_OF_LIFE_S = 1.2  # PX4 wants about 1 s of >= 2 Hz setpoints before OFFBOAR
 OFFBOARD_CONFIRM_S = 1.0
 LAND_TIMEOUT_S = 60.0
 GRACE_AFTER_OVERRIDE_S = 1.0
+LOCKSTEP_TELEMETRY_TIMEOUT_S = 2.0
 
 
 class Phase(str, Enum):
@@ -160,10 +163,20 @@ class OffboardNode:
 
     async def receive_loop(self) -> None:
         while True:
-            msg = await self.link.recv()
+            try:
+                msg = await self.link.recv()
+            except LinkClosed as exc:
+                self.trigger_failsafe(f"link lost: {exc}")
+                return
             if msg is None:
                 continue
-            self._dispatch(msg, time.monotonic())
+            try:
+                self._dispatch(msg, time.monotonic())
+            except Exception as exc:  # a bug must hand the vehicle back, not silence the node
+                self.log.event("internal_error", self._scenario_time(), error=repr(exc),
+                               trace=traceback.format_exc(limit=8))
+                self.trigger_failsafe(f"internal error: {exc!r}")
+                return
 
     def _dispatch(self, msg: Any, received: float) -> None:
         kind = msg.get_type()
@@ -386,6 +399,9 @@ class OffboardNode:
                 self.log.event("message_interval_refused", None, message=message_id, result=result)
         result = await self.client.command(LOCKSTEP_COMMAND, 1.0, self.control_hz, retries=2)
         self.lockstep = result == MAV_RESULT_ACCEPTED
+        if self.lockstep:
+            # In lockstep the simulator sets the pace: a pause of its own is not a lost link.
+            self.watchdog.timeout_s = max(self.watchdog.timeout_s, LOCKSTEP_TELEMETRY_TIMEOUT_S)
         self.log.event("timing", None, lockstep=self.lockstep, control_hz=self.control_hz)
         self.streaming = True
 

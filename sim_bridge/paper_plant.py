@@ -138,6 +138,12 @@ class PaperPlant:
         self._accel = np.zeros(6)
         self._command = np.zeros(4)
         self._lumped_max = np.zeros(6)
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load (or compile) the kernel now: the first call costs ~0.4 s, which must not land mid-flight."""
+        _advance(self._s.copy(), 0, self.dt, 0, self._command, self._p, math.nan, self._dist, self._faults,
+                 self._applied.copy(), self._accel.copy(), self._lumped_max.copy())
 
     @property
     def t(self) -> float:
