@@ -8,6 +8,7 @@ The summary (``summary``) is what ``sitl`` merges into its JSON.
 from __future__ import annotations
 
 import asyncio
+import itertools
 import statistics
 import time
 from pathlib import Path
@@ -30,7 +31,7 @@ def _percentiles_ms(values: list[float]) -> dict[str, float | None]:
 
 
 def _jitter(ticks: list[float], period_s: float) -> list[float]:
-    return [abs((b - a) - period_s) for a, b in zip(ticks, ticks[1:])]
+    return [abs((b - a) - period_s) for a, b in itertools.pairwise(ticks)]
 
 
 def log_paths(log_dir: Path, scenario: str) -> tuple[Path, Path]:

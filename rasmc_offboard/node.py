@@ -31,14 +31,14 @@ import signal
 import time
 import traceback
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard import modes
-from rasmc_offboard.autopilot_client import MAV_RESULT_ACCEPTED, AutopilotClient, CommandError
+from rasmc_offboard.autopilot_client import MAV_RESULT_ACCEPTED, MAV_RESULT_NAMES, AutopilotClient, CommandError
 from rasmc_offboard.controllers.factory import make_controller
 from rasmc_offboard.flight_log import FlightLog
 from rasmc_offboard.hover_thrust import HoverThrustEstimator
@@ -59,7 +59,7 @@ GRACE_AFTER_OVERRIDE_S = 1.0
 LOCKSTEP_TELEMETRY_TIMEOUT_S = 2.0
 
 
-class Phase(str, Enum):
+class Phase(StrEnum):
     CONNECTING = "connecting"
     WAITING_HEALTHY = "waiting_healthy"
     PROOF_OF_LIFE = "proof_of_life"
@@ -131,10 +131,12 @@ class OffboardNode:
         self.last_thrust_norm = 0.0
         self.last_velocity: tuple[int, float] | None = None
         self.offboard_pending: asyncio.Future[int] | None = None
-        self.want_offboard = False
+        self.arm_pending: asyncio.Future[int] | None = None
+        self.proof_of_life_since_ms: int | None = None
         self.override_detected: tuple[float | None, float] | None = None
         self.offboard_requests_after_override = 0
         self.requested_mode: str | None = None
+        self.error: str | None = None
         self.finished = asyncio.Event()
         self.outcome = Outcome()
         self.failsafe: dict[str, Any] = {"triggered": False, "reason": None, "t_s": None, "detection_latency_s": None}
@@ -203,7 +205,6 @@ class OffboardNode:
             self._finish("override", f"mode changed to {new_mode} without the node asking")
         elif new_mode == offboard and self.phase == Phase.PROOF_OF_LIFE and not self.opts.auto \
                 and self.override_detected is None:
-            self.want_offboard = False
             self._take_control("the pilot selected OFFBOARD")
 
     def _take_control(self, why: str) -> None:
@@ -232,8 +233,8 @@ class OffboardNode:
         if not self.streaming:
             return
         state = self.telemetry.state() if ok else None
-        if self.want_offboard and state is not None:
-            self._request_offboard_now()
+        if state is not None and self.phase in (Phase.WAITING_HEALTHY, Phase.PROOF_OF_LIFE):
+            self._preflight(msg.time_boot_ms)
         if self.phase == Phase.IN_CONTROL and state is not None:
             sp = self._control_step(msg.time_boot_ms, state)
         elif self.phase == Phase.IN_CONTROL and self.last_setpoint is not None:
@@ -243,13 +244,47 @@ class OffboardNode:
         if self.streaming:
             self._send(sp, msg.time_boot_ms, received)
 
+    def _preflight(self, time_boot_ms: int) -> None:
+        """Healthy -> (auto: arm -> 1.2 s of setpoints -> OFFBOARD), decided on ticks.
+
+        Driven by the telemetry's own time, not by a coroutine polling the wall clock, so in
+        lockstep every command lands on the same tick run after run (the runs repeat exactly).
+        """
+        status = self.client.status
+        if self.phase == Phase.WAITING_HEALTHY:
+            if status.healthy:
+                self._set_phase(Phase.PROOF_OF_LIFE, "vehicle healthy")
+            return
+        if not self.opts.auto:
+            return  # field: the pilot arms and selects OFFBOARD
+        if self.arm_pending is None:
+            self.arm_pending = self.client.begin_command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+            return
+        if not self.arm_pending.done():
+            return
+        if self.arm_pending.result() != MAV_RESULT_ACCEPTED:
+            self.error = f"arming refused: {MAV_RESULT_NAMES.get(self.arm_pending.result())}"
+            self._finish("error", self.error)
+            return
+        if self.proof_of_life_since_ms is None:
+            self.proof_of_life_since_ms = time_boot_ms
+            self.log.event("armed", None)
+        if time_boot_ms - self.proof_of_life_since_ms >= PROOF_OF_LIFE_S * 1000.0 and self.offboard_pending is None:
+            self._request_offboard_now()
+
     def _request_offboard_now(self) -> None:
         """Ask for OFFBOARD at this tick, before this tick's setpoint, and take control from it."""
-        self.want_offboard = False
         self.requested_mode = modes.offboard_mode(self.opts.autopilot)
         self.offboard_pending = self.client.begin_command(
             mavlink.MAV_CMD_DO_SET_MODE, *modes.do_set_mode_params(self.opts.autopilot, self.requested_mode))
+        self.offboard_pending.add_done_callback(self._offboard_answered)
         self._take_control("OFFBOARD requested (--auto)")
+
+    def _offboard_answered(self, future: asyncio.Future[int]) -> None:
+        if not future.cancelled() and future.result() != MAV_RESULT_ACCEPTED:
+            self.error = f"OFFBOARD refused: {MAV_RESULT_NAMES.get(future.result())}"
+            self._stop_streaming(self.error)
+            self._finish("error", self.error)
 
     def _proof_of_life(self, state: VehicleState | None) -> Setpoint:
         """Level at the current heading: idle on the ground, hover thrust in the air."""
@@ -347,8 +382,12 @@ class OffboardNode:
     def trigger_failsafe(self, reason: str, hand_back: str | None = None, latency_s: float | None = None) -> None:
         if self.failsafe["triggered"] or self.finished.is_set():
             return
-        self.failsafe = {"triggered": True, "reason": reason, "t_s": self._scenario_time(),
-                         "detection_latency_s": latency_s, "action": hand_back or self.opts.profile.safety.failsafe_action}
+        t = self._scenario_time()
+        if t is not None and latency_s is not None:
+            t += latency_s  # telemetry stopped: scenario time froze at the last sample
+        action = hand_back or self.opts.profile.safety.failsafe_action
+        self.failsafe = {"triggered": True, "reason": reason, "t_s": t, "detection_latency_s": latency_s,
+                         "action": action}
         self.log.event("failsafe", self._scenario_time(), reason=reason, action=self.failsafe["action"])
         self._stop_streaming(reason)
         self._finish("failsafe", reason)
@@ -405,30 +444,12 @@ class OffboardNode:
         self.log.event("timing", None, lockstep=self.lockstep, control_hz=self.control_hz)
         self.streaming = True
 
-    async def wait_healthy(self) -> None:
-        self._set_phase(Phase.WAITING_HEALTHY)
-        while not (self.client.status.healthy and self.telemetry.state() is not None):
-            await asyncio.sleep(0.01)
-        self._set_phase(Phase.PROOF_OF_LIFE, "vehicle healthy")
-
-    async def _telemetry_seconds(self, seconds: float) -> None:
-        """Wait ``seconds`` of the autopilot's time (fast in lockstep, real time otherwise)."""
-        start = self.telemetry.attitude_time_s or 0.0
-        while (self.telemetry.attitude_time_s or 0.0) - start < seconds and not self.finished.is_set():
-            await asyncio.sleep(0.002)
-
-    async def fly_auto(self) -> None:
-        await self.client.command_ok(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, what="arming")
-        self.log.event("armed", None)
-        await self._telemetry_seconds(PROOF_OF_LIFE_S)
-        self.want_offboard = True
-        while self.offboard_pending is None and not self.finished.is_set():
-            await asyncio.sleep(0.002)
-        if self.offboard_pending is None:
-            return
-        result = await asyncio.wait_for(self.offboard_pending, 3.0)
-        if result != MAV_RESULT_ACCEPTED:
-            raise NodeError(f"OFFBOARD refused: {result}")
+    async def preflight_timeout(self) -> None:
+        """An ACK that never comes (a lost command) must not leave the node waiting for ever."""
+        await asyncio.sleep(self.opts.profile.node.connect_timeout_s)
+        for name, future in (("arming", self.arm_pending), ("OFFBOARD", self.offboard_pending)):
+            if future is not None and not future.done():
+                self._finish("error", f"{name}: no COMMAND_ACK")
 
     async def hand_back(self) -> None:
         """After the trajectory, a failsafe or a signal: leave the vehicle in a safe mode."""
@@ -473,14 +494,17 @@ class OffboardNode:
                 loop.add_signal_handler(sig, self._finish, "signal", signal.Signals(sig).name)
         try:
             await self.connect()
+            self._set_phase(Phase.WAITING_HEALTHY)
             await self.setup()
-            await self._until_finished(self.wait_healthy())
-            if self.opts.auto:
-                await self._until_finished(self.fly_auto())
+            await self._until_finished(self.preflight_timeout())
             await self.finished.wait()
+            if self.outcome.reason == "error":
+                raise NodeError(self.outcome.detail)
             await self.hand_back()
         except (NodeError, CommandError) as exc:
             self._finish("error", str(exc))
+            if self.t0_ms is not None:
+                await self.hand_back()
             raise NodeError(str(exc)) from exc
         finally:
             self._stop_streaming(self.outcome.reason)

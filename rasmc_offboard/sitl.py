@@ -25,6 +25,10 @@ from rasmc_offboard.scenario import load_scenario, resolve_scenario_path
 
 BRIDGE_STOP_TIMEOUT_S = 10.0
 API_PORT_BASE = 14540
+# The bridge gives up waiting for a lockstep answer after this long and advances with the last
+# setpoint held: long enough that a loaded machine's stall does not change the run, shorter than
+# the node's own lockstep telemetry timeout (node.LOCKSTEP_TELEMETRY_TIMEOUT_S).
+LOCKSTEP_TIMEOUT_S = 1.5
 
 
 @dataclass
@@ -41,9 +45,11 @@ class SitlOptions:
 
 
 def bridge_command(opts: SitlOptions, plant: str, config: Path, status: Path) -> list[str]:
-    return [sys.executable, "-m", "sim_bridge", "--plant", plant, "--scenario", str(resolve_scenario_path(opts.scenario)),
-            "--config", str(config), "--instance", str(opts.instance), "--autopilot", opts.autopilot,
-            "--realtime" if opts.realtime else "--lockstep", "--status-json", str(status)]
+    return [sys.executable, "-m", "sim_bridge", "--plant", plant,
+            "--scenario", str(resolve_scenario_path(opts.scenario)), "--config", str(config),
+            "--instance", str(opts.instance), "--autopilot", opts.autopilot,
+            *(["--realtime"] if opts.realtime else ["--lockstep", "--lockstep-timeout", str(LOCKSTEP_TIMEOUT_S)]),
+            "--status-json", str(status)]
 
 
 def _stop(proc: subprocess.Popen[bytes]) -> None:
@@ -87,8 +93,8 @@ def run_sitl(opts: SitlOptions) -> tuple[dict[str, Any], int]:
         bridge_log.close()
     status = json.loads(status_path.read_text()) if status_path.exists() else {}
     result, _, _ = build_report(summary["logs"]["flight_log"])
-    result.update({"wall_s": time.monotonic() - started, "scenario": scenario.name, "controller": opts.controller, "plant": plant,
-                   "profile": profile.name, "setpoint": opts.setpoint, "lockstep": not opts.realtime})
+    result.update({"wall_s": time.monotonic() - started, "scenario": scenario.name, "controller": opts.controller,
+                   "plant": plant, "profile": profile.name, "setpoint": opts.setpoint, "lockstep": not opts.realtime})
     for key in ("link", "failsafe", "pilot_override", "logs", "outcome", "hover_thrust"):
         result[key] = summary[key]
     result["vehicle_final"] = vehicle_final(status)

@@ -1,0 +1,576 @@
+"""The simulated autopilot: modes, arming, offboard rules, failsafes, ground, inner loop.
+
+Everything here is in the paper frame (ENU, FLU, z up) and in simulated time; the MAVLink
+side (``vehicle_link.py``) converts at the boundary with ``rasmc_offboard.frames``. The
+behaviour follows PX4 (or ArduPilot Copter with that personality) where a client can see it:
+
+- Arming: refused (TEMPORARILY_REJECTED) after a crash, in flight-only modes, or in OFFBOARD
+  without a setpoint stream; disarming in the air needs the force code 21196. Auto-disarm
+  ``COM_DISARM_LAND`` after landing, ``COM_DISARM_PRFLT`` if no takeoff follows arming.
+- OFFBOARD (PX4): entered only after setpoints have streamed for ``OFFBOARD_PROOF_S`` at
+  >= 2 Hz; left after ``COM_OF_LOSS_T`` without one, for the mode ``COM_OBL_RC_ACT`` names.
+  GUIDED (ArduPilot): attitude setpoints time out after ``GUID_TIMEOUT`` into level hold.
+- Inner loop: PX4-style attitude P + rate PID (``PidAttitude``) at ``inner_hz``; position
+  modes fly ``PidPosition`` (PX4's MPC cascade) at ``position_hz``.
+- Ground: the plant has none, so the vehicle rests on the plane ``z = ground_z`` (the
+  scenario's start height): while it cannot lift off the plant is not advanced, and a
+  touchdown resets it to rest there. A touchdown faster than ``CRASH_SPEED_MPS``, or a tilt
+  beyond FD_FAIL_R/P for ``TIP_TIME_S`` (PX4's failure detector), is a crash: motors off.
+- Failure injection (PX4 SYSTEM_MOTOR): OFF, STUCK (held at its last thrust) and WRONG
+  (half thrust) act on the motor thrusts through a quad-X mixer; PX4 itself supports OFF and
+  makes WRONG a bad ESC report only, which has no physical effect a simulator could show.
+
+Scenario time 0 is the first OFFBOARD (GUIDED) entry: ``origin_s`` is set then, and the
+plant's perturbations are offset to match however often the ground resets the plant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from rasmc_offboard.controllers.base import ThrustLimits, clamp, wrap_pi
+from rasmc_offboard.controllers.pid import PidAttitude, PidPosition
+from rasmc_offboard.profile import Profile
+from rasmc_offboard.scenario import Scenario
+from rasmc_offboard.types import AttitudeTarget, ControlInput, Reference, VehicleState
+from sim_bridge.mixer import Mixer
+from sim_bridge.modes import Behaviour, Mode, Personality
+from sim_bridge.params import Params
+from sim_bridge.plant import Plant
+
+# MAV_RESULT
+ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
+FORCE_MAGIC = 21196
+
+OFFBOARD_PROOF_S = 1.0  # PX4: setpoints for about a second before OFFBOARD is allowed
+OFFBOARD_MAX_GAP_S = 0.5  # ... at >= 2 Hz
+CRASH_SPEED_MPS = 3.0  # touchdown faster than this is a hard impact
+TIP_TIME_S = 0.3  # PX4 FD_FAIL_R_TTRI / FD_FAIL_P_TTRI
+LANDED_SPEED_MPS = 0.3
+TAKEOFF_DONE_M = 0.15  # within this of the takeoff altitude: takeoff complete
+MIN_THRUST = 0.12  # PX4 MPC_THR_MIN
+TILT_MAX_RAD = math.radians(45.0)  # PX4 MPC_TILTMAX_AIR
+
+LANDED_UNDEFINED, ON_GROUND, IN_AIR, TAKEOFF, LANDING = 0, 1, 2, 3, 4
+
+# COM_OBL_RC_ACT -> PX4 mode (6 Terminate and 7 Disarm are actions, not modes)
+OFFBOARD_LOSS_MODES = {0: "POSCTL", 1: "ALTCTL", 2: "MANUAL", 3: "AUTO.RTL", 4: "AUTO.LAND", 5: "AUTO.LOITER"}
+
+
+@dataclass
+class Setpoint:
+    """The companion's latest command, in the paper frame.
+
+    kind: ``attitude`` (roll, pitch, yaw + thrust), ``rates`` (p, q, r + thrust), ``position``
+    (a ``Reference`` with ``hold_axes`` that track the vehicle instead of the reference),
+    ``torque`` (normalised roll/pitch/yaw torque + thrust, FLU), ``climb`` (ArduPilot: attitude
+    with a climb rate instead of a thrust).
+    """
+
+    kind: str
+    thrust: float = 0.0  # normalised 0..1, or the climb rate (m/s, up) for ``climb``
+    roll: float = 0.0
+    pitch: float = 0.0
+    yaw: float = 0.0
+    rates: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    torque: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    reference: Reference | None = None
+    hold_axes: tuple[bool, bool, bool] = (False, False, False)
+    yaw_rate: float | None = None
+
+
+@dataclass
+class Counters:
+    setpoints: int = 0
+    setpoints_rejected: int = 0
+    offboard_requests_after_override: int = 0
+    failsafes: int = 0
+    crashes: int = 0
+    failures_injected: int = 0
+    events: list[str] = field(default_factory=list)
+
+
+def true_mass_gravity(kind: str, profile: Profile) -> tuple[float, float]:
+    """The simulated vehicle's real mass and gravity (for the true hover thrust)."""
+    if kind == "f450" and profile.plant.f450 is not None:
+        return profile.plant.f450.mass_kg, profile.plant.f450.gravity_mps2
+    if profile.plant.paper is not None:
+        return profile.plant.paper.mass_kg, profile.plant.paper.gravity_mps2
+    return profile.vehicle.mass_kg, profile.vehicle.gravity_mps2
+
+
+def motor_mixer(kind: str, profile: Profile, full_thrust_n: float) -> Mixer:
+    """The quad-X through which motor failures act.
+
+    The F450 has its own geometry. The paper's reduced model has none, so it is given a
+    notional X whose authority matches the profile's torque limits at a quarter of full
+    thrust per motor: roll/pitch ``2 a F_max`` and yaw ``2 k F_max`` equal ``torque_max_nm``.
+    """
+    if kind == "f450" and profile.plant.f450 is not None:
+        return Mixer.from_params(profile.plant.f450)
+    f_max = full_thrust_n / 4.0
+    t_roll, _, t_yaw = profile.limits.torque_max_nm
+    return Mixer(math.sqrt(2.0) * t_roll / (2.0 * f_max), t_yaw / (2.0 * f_max), 0.0, f_max)
+
+
+class Autopilot:
+    def __init__(self, plant: Plant, plant_kind: str, profile: Profile, scenario: Scenario,
+                 personality: Personality, inner_hz: float) -> None:
+        self.plant = plant
+        self.profile = profile
+        self.scenario = scenario
+        self.personality = personality
+        self.dt = plant.dt
+        mass, gravity = true_mass_gravity(plant_kind, profile)
+        self.gravity = gravity
+        finite_max = plant.thrust_max_n()
+        self.full_thrust_n = finite_max if math.isfinite(finite_max) else profile.limits.thrust_max_n
+        self.hover_thrust = mass * gravity / self.full_thrust_n
+        self.params = Params(personality.name, round(self.hover_thrust, 4))
+        self.mixer = motor_mixer(plant_kind, profile, self.full_thrust_n)
+        gains = profile.controllers.pid
+        self.inner_hz = inner_hz
+        self.inner = PidAttitude(gains, profile.vehicle.inertia_kgm2, profile.limits.torque_max_nm, inner_hz)
+        self.position_hz = min(profile.loops.position_hz, inner_hz)
+        self.position = PidPosition(gains, gravity, self._thrust_limits(), self.position_hz)
+        self.torque_max = profile.limits.torque_max_nm
+        self.ground_z = scenario.initial.position_m[2]
+        self.home = (*scenario.initial.position_m, scenario.initial.yaw_rad)
+        plant.reset(scenario.initial.position_m, scenario.initial.yaw_rad)
+        self.steps = 0
+        self._plant_offset_steps = 0  # bridge steps minus plant steps (ground holds and resets)
+        self.counters = Counters()
+        self.mode: Mode = personality.by_name(personality.initial_mode)
+        self.activity = self.mode.behaviour  # ArduPilot flies TAKEOFF while its mode stays GUIDED
+        self.armed = False
+        self.crashed = False
+        self.on_ground = True
+        self.ever_airborne = False
+        self.landed_since: float | None = 0.0
+        self.armed_at = 0.0
+        self.origin_s: float | None = None  # scenario time 0, in bridge time
+        self.pilot_override = False
+        self._pilot_switch_done = False
+        self.setpoint: Setpoint | None = None
+        self.setpoint_t: float | None = None
+        self._stream_start: float | None = None
+        self.hold_ref = Reference(*scenario.initial.position_m, psi=scenario.initial.yaw_rad)
+        self._takeoff_alt = 0.0
+        self._tip_since: float | None = None
+        self.motor_fault: dict[int, str] = {}
+        self._stuck: dict[int, float] = {}
+        self.u = ControlInput()
+        self._target = AttitudeTarget(0.0, 0.0, 0.0, self.home[3])
+        self._position_every = max(1, round(inner_hz / self.position_hz))
+        self._tick = 0
+        self._climb_integral = 0.0
+        self._stale_hold = False
+        self.state = plant.measured_state()
+        self.changed = False  # mode or arming changed since the link last looked (extra HEARTBEAT)
+
+    # --- time ----------------------------------------------------------------------------
+
+    @property
+    def t(self) -> float:
+        return self.steps * self.dt
+
+    def scenario_time(self) -> float | None:
+        return None if self.origin_s is None else self.t - self.origin_s
+
+    def _sync_origin(self) -> None:
+        """Keep the plant's perturbation clock on scenario time across ground holds and resets."""
+        if self.origin_s is not None:
+            self.plant.perturbations.origin_s = self.origin_s - self._plant_offset_steps * self.dt
+
+    # --- parameters ----------------------------------------------------------------------
+
+    def _thrust_limits(self) -> ThrustLimits:
+        """What PX4's MPC believes: its mass is whatever MPC_THR_HOVER implies (it never knows kg)."""
+        hover = self.params["MPC_THR_HOVER" if self.personality.is_px4 else "MOT_THST_HOVER"]
+        mass = hover * self.full_thrust_n / self.gravity
+        return ThrustLimits(mass, TILT_MAX_RAD, MIN_THRUST * self.full_thrust_n, self.full_thrust_n,
+                            self.profile.limits.vertical_accel_min_mps2)
+
+    def param_changed(self, name: str) -> None:
+        if name in ("MPC_THR_HOVER", "MOT_THST_HOVER"):
+            self.position.limits = self._thrust_limits()
+
+    # --- events --------------------------------------------------------------------------
+
+    def _event(self, text: str) -> None:
+        self.counters.events.append(f"{self.t:.3f} {text}")
+        self.changed = True
+
+    def _enter(self, mode: Mode, why: str) -> None:
+        if mode.name == self.mode.name and self.activity == mode.behaviour:
+            return
+        self.mode = mode
+        self.activity = mode.behaviour
+        st = self.state
+        if mode.behaviour in (Behaviour.POSITION, Behaviour.ALTITUDE, Behaviour.OFFBOARD, Behaviour.RETURN,
+                              Behaviour.LAND, Behaviour.MANUAL):
+            self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
+        if mode.behaviour == Behaviour.RETURN:
+            self.hold_ref = Reference(self.home[0], self.home[1], max(st.z, self.ground_z + 2.0), psi=st.psi)
+        if mode.behaviour == Behaviour.OFFBOARD and self.origin_s is None:
+            self.origin_s = self.t
+            self._sync_origin()
+            self._event("scenario time 0 (first offboard entry)")
+        self._event(f"mode {mode.name} ({why})")
+
+    # --- commands (MAV_RESULT) -----------------------------------------------------------
+
+    def offboard_stream_ok(self) -> bool:
+        """PX4's proof of life: a >= 2 Hz setpoint stream for about a second, still running."""
+        if self.setpoint_t is None or self._stream_start is None:
+            return False
+        now = self.t
+        return now - self.setpoint_t <= OFFBOARD_MAX_GAP_S and now - self._stream_start >= OFFBOARD_PROOF_S - 1e-9
+
+    def set_mode(self, mode: Mode) -> int:
+        if mode.behaviour == Behaviour.OFFBOARD:
+            if self.pilot_override:
+                self.counters.offboard_requests_after_override += 1
+            if self.personality.is_px4 and not self.offboard_stream_ok():
+                return TEMPORARILY_REJECTED
+        if mode.behaviour == Behaviour.TAKEOFF and not self.armed:
+            return TEMPORARILY_REJECTED
+        if self.crashed and mode.behaviour != Behaviour.MANUAL:
+            return TEMPORARILY_REJECTED
+        self._enter(mode, "commanded")
+        if mode.behaviour == Behaviour.TAKEOFF:
+            self._start_takeoff(self.params["MIS_TAKEOFF_ALT"] if self.personality.is_px4 else 2.5)
+        return ACCEPTED
+
+    def arm(self, force: bool) -> int:
+        if self.armed:
+            return ACCEPTED
+        if not force:
+            if self.crashed or not self.on_ground:
+                return TEMPORARILY_REJECTED
+            b = self.mode.behaviour
+            if b in (Behaviour.LAND, Behaviour.RETURN):
+                return TEMPORARILY_REJECTED
+            if b == Behaviour.OFFBOARD and self.personality.is_px4 and not self.offboard_stream_ok():
+                return TEMPORARILY_REJECTED
+        self.armed = True
+        self.armed_at = self.t
+        self.ever_airborne = False
+        self.inner.reset()
+        self.position.reset()
+        st = self.state
+        self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
+        self._event("armed")
+        return ACCEPTED
+
+    def disarm(self, force: bool, why: str = "commanded") -> int:
+        if not self.armed:
+            return ACCEPTED
+        if not force and not self.on_ground:
+            return TEMPORARILY_REJECTED
+        self.armed = False
+        self._event(f"disarmed ({why})")
+        return ACCEPTED
+
+    def takeoff(self, altitude_m: float | None) -> int:
+        """NAV_TAKEOFF: ``altitude_m`` above home (None: the personality's default)."""
+        if not self.armed or self.crashed:
+            return TEMPORARILY_REJECTED
+        default = self.params["MIS_TAKEOFF_ALT"] if self.personality.is_px4 else 2.5
+        alt = default if altitude_m is None or not math.isfinite(altitude_m) or altitude_m < 0.5 else altitude_m
+        if self.personality.is_px4:
+            self._enter(self.personality.by_name("AUTO.TAKEOFF"), "takeoff")
+        elif self.mode.behaviour != Behaviour.OFFBOARD:
+            return TEMPORARILY_REJECTED  # ArduPilot takes off only in GUIDED
+        else:
+            self.activity = Behaviour.TAKEOFF
+            self._event("takeoff (GUIDED)")
+        self._start_takeoff(alt)
+        return ACCEPTED
+
+    def _start_takeoff(self, alt: float) -> None:
+        st = self.state
+        self._takeoff_alt = self.ground_z + alt
+        self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
+
+    def land(self) -> int:
+        if self.crashed:
+            return TEMPORARILY_REJECTED
+        self._enter(self.personality.by_name(self.personality.land_mode), "land")
+        return ACCEPTED
+
+    def inject_failure(self, unit: int, kind: int, instance: int) -> int:
+        """MAV_CMD_INJECT_FAILURE: PX4 gates it with SYS_FAILURE_EN; SYSTEM_MOTOR (101) only here."""
+        if self.personality.is_px4 and self.params["SYS_FAILURE_EN"] < 0.5:
+            return DENIED
+        if unit != 101 or not 0 <= instance <= 4:
+            return UNSUPPORTED
+        motors = range(1, 5) if instance == 0 else (instance,)
+        names = {1: "off", 2: "stuck", 4: "wrong"}
+        if kind == 0:
+            for m in motors:
+                self.motor_fault.pop(m, None)
+                self._stuck.pop(m, None)
+        elif kind in names:
+            thrusts = self.mixer.allocate(self.u)
+            for m in motors:
+                self.motor_fault[m] = names[kind]
+                self._stuck[m] = thrusts[m - 1]
+        else:
+            return UNSUPPORTED
+        self.counters.failures_injected += 1
+        self._event(f"inject failure motor {instance or 'all'} type {kind}")
+        return ACCEPTED
+
+    # --- setpoints -----------------------------------------------------------------------
+
+    def offer_setpoint(self, sp: Setpoint) -> None:
+        """A valid setpoint arrived: proof of life; it flies only in OFFBOARD/GUIDED."""
+        now = self.t
+        if self._stream_start is None or self.setpoint_t is None or now - self.setpoint_t > OFFBOARD_MAX_GAP_S:
+            self._stream_start = now
+        self.setpoint = sp
+        self.setpoint_t = now
+        self.counters.setpoints += 1
+
+    # --- one inner-loop tick -------------------------------------------------------------
+
+    def tick(self) -> None:
+        """Timers, failsafes and the control law, at the inner-loop rate; sets ``self.u``."""
+        self.state = st = self.plant.measured_state()
+        self._timeline()
+        self._failsafes()
+        self._landed_logic()
+        if not self.armed:
+            self.u = ControlInput()
+            self._tick += 1
+            return
+        if self.on_ground:
+            self.inner.reset()  # PX4 resets its integrators while landed
+        self.u = self._mix_faults(self._control(st))
+        self._tick += 1
+
+    def _timeline(self) -> None:
+        ps = self.scenario.pilot_switch
+        ts = self.scenario_time()
+        if ps is not None and not self._pilot_switch_done and ts is not None and ts >= ps.t_s:
+            self._pilot_switch_done = True
+            self.pilot_override = True
+            name = ps.mode if self.personality.is_px4 else {"POSCTL": "LOITER", "ALTCTL": "ALT_HOLD",
+                                                             "AUTO.LOITER": "LOITER", "AUTO.LAND": "LAND"}.get(
+                                                                 ps.mode, "STABILIZE")
+            self._enter(self.personality.by_name(name), "pilot RC switch")
+
+    def _failsafes(self) -> None:
+        now = self.t
+        in_offboard = self.mode.behaviour == Behaviour.OFFBOARD and self.activity == Behaviour.OFFBOARD
+        if in_offboard and self.personality.is_px4:
+            last = self.setpoint_t
+            if last is None or now - last > self.params["COM_OF_LOSS_T"]:
+                self.counters.failsafes += 1
+                action = int(self.params["COM_OBL_RC_ACT"])
+                if action == 6:
+                    self._crash("flight termination (offboard loss)")
+                elif action == 7:
+                    self.disarm(True, "offboard loss")
+                    self._enter(self.personality.by_name("AUTO.LOITER"), "offboard loss: disarm")
+                else:
+                    self._enter(self.personality.by_name(OFFBOARD_LOSS_MODES[action]), "offboard loss")
+        if self.armed and not self.ever_airborne:
+            limit = self.params["COM_DISARM_PRFLT"] if self.personality.is_px4 else 15.0
+            if limit > 0 and now - self.armed_at > limit:
+                self.disarm(True, "no takeoff")
+        st = self.state
+        limit_r, limit_p = ((math.radians(self.params["FD_FAIL_R"]), math.radians(self.params["FD_FAIL_P"]))
+                            if self.personality.is_px4 else (math.radians(60.0), math.radians(60.0)))
+        if self.armed and not self.on_ground and (abs(st.phi) > limit_r or abs(st.theta) > limit_p):
+            if self._tip_since is None:
+                self._tip_since = now
+            elif now - self._tip_since >= TIP_TIME_S:
+                self._crash("attitude failure (tipped over)")
+        else:
+            self._tip_since = None
+
+    def _crash(self, why: str) -> None:
+        if not self.crashed:
+            self.crashed = True
+            self.counters.crashes += 1
+            self._event(f"crash: {why}")
+        if self.armed:
+            self.disarm(True, "crash")
+
+    def _landed_logic(self) -> None:
+        now = self.t
+        if self.on_ground and abs(self.state.vz) < LANDED_SPEED_MPS:
+            if self.landed_since is None:
+                self.landed_since = now
+        else:
+            self.landed_since = None
+            if not self.on_ground:
+                self.ever_airborne = True
+        if self.armed and self.ever_airborne and self.landed_since is not None:
+            delay = self.params["COM_DISARM_LAND"] if self.personality.is_px4 else self.params["DISARM_DELAY"]
+            if delay >= 0 and now - self.landed_since >= delay:
+                self.disarm(True, "landed")
+
+    def landed_state(self) -> int:
+        if self.on_ground:
+            return ON_GROUND
+        if self.activity == Behaviour.TAKEOFF:
+            return TAKEOFF
+        if self.activity == Behaviour.LAND:
+            return LANDING
+        return IN_AIR
+
+    # --- control laws --------------------------------------------------------------------
+
+    def _control(self, st: VehicleState) -> ControlInput:
+        t = self.t
+        b = self.activity
+        sp = self.setpoint
+        if b == Behaviour.OFFBOARD:
+            if sp is not None and self._offboard_fresh():
+                self._stale_hold = False
+                return self._fly_setpoint(t, st, sp)
+            if sp is not None and not self._stale_hold:  # ArduPilot: level out and hold where it is
+                self._stale_hold = True
+                self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
+            return self._fly_position(t, st, self.hold_ref, level=not self.personality.is_px4)
+        if b == Behaviour.TAKEOFF:
+            return self._fly_takeoff(t, st)
+        if b == Behaviour.LAND:
+            return self._fly_land(t, st)
+        if b == Behaviour.RETURN:
+            if math.hypot(st.x - self.home[0], st.y - self.home[1]) < 0.5:
+                self._enter(self.personality.by_name(self.personality.land_mode), "home reached")
+            return self._fly_position(t, st, self.hold_ref)
+        if b == Behaviour.ALTITUDE:
+            ref = Reference(st.x, st.y, self.hold_ref.z, psi=self.hold_ref.psi)
+            return self._fly_position(t, st, ref, level=True)
+        if b == Behaviour.MANUAL:
+            target = AttitudeTarget(self.hover_thrust * self.full_thrust_n, 0.0, 0.0, self.hold_ref.psi)
+            return self._fly_attitude(t, st, target)
+        return self._fly_position(t, st, self.hold_ref)
+
+    def _offboard_fresh(self) -> bool:
+        """ArduPilot holds level after GUID_TIMEOUT; PX4's loss is handled as a mode change."""
+        if self.personality.is_px4:
+            return True
+        return self.setpoint_t is not None and self.t - self.setpoint_t <= self.params["GUID_TIMEOUT"]
+
+    def _fly_attitude(self, t: float, st: VehicleState, target: AttitudeTarget) -> ControlInput:
+        tq = self.inner.update(t, st, target)
+        return ControlInput(target.thrust_n, tq.roll, tq.pitch, tq.yaw)
+
+    def _fly_position(self, t: float, st: VehicleState, ref: Reference, level: bool = False) -> ControlInput:
+        if self._tick % self._position_every == 0:
+            target = self.position.update(t, st, ref)
+            if level:
+                target = AttitudeTarget(target.thrust_n, 0.0, 0.0, ref.psi)
+            self._target = target
+        return self._fly_attitude(t, st, self._target)
+
+    def _fly_takeoff(self, t: float, st: VehicleState) -> ControlInput:
+        speed = self.params["MPC_TKO_SPEED"] if self.personality.is_px4 else 2.5
+        ref = self.hold_ref
+        z = min(ref.z + speed / self.inner_hz, self._takeoff_alt)
+        vz = speed if z < self._takeoff_alt else 0.0
+        self.hold_ref = Reference(ref.x, ref.y, z, vz=vz, psi=ref.psi)
+        if abs(st.z - self._takeoff_alt) < TAKEOFF_DONE_M:
+            if self.personality.is_px4:
+                self._enter(self.personality.by_name("AUTO.LOITER"), "takeoff complete")
+            else:
+                self.activity = Behaviour.OFFBOARD
+                self._event("takeoff complete (GUIDED)")
+            self.hold_ref = Reference(ref.x, ref.y, self._takeoff_alt, psi=ref.psi)  # hold the takeoff altitude
+        return self._fly_position(t, st, self.hold_ref)
+
+    def _fly_land(self, t: float, st: VehicleState) -> ControlInput:
+        speed = self.params["MPC_LAND_SPEED"] if self.personality.is_px4 else self.params["LAND_SPEED"] / 100.0
+        ref = self.hold_ref
+        z = max(st.z - 1.0, ref.z - speed / self.inner_hz) if not self.on_ground else ref.z
+        self.hold_ref = Reference(ref.x, ref.y, z, vz=-speed, psi=ref.psi)
+        return self._fly_position(t, st, self.hold_ref)
+
+    def _fly_setpoint(self, t: float, st: VehicleState, sp: Setpoint) -> ControlInput:
+        full = self.full_thrust_n
+        if sp.kind == "attitude":
+            return self._fly_attitude(t, st, AttitudeTarget(clamp(sp.thrust, 0.0, 1.0) * full, sp.roll, sp.pitch,
+                                                            sp.yaw))
+        if sp.kind == "climb":
+            return self._fly_attitude(t, st, AttitudeTarget(self._climb_thrust(st, sp), sp.roll, sp.pitch, sp.yaw))
+        if sp.kind == "rates":
+            tq = self.inner.update_rates(t, st, *sp.rates)
+            return ControlInput(clamp(sp.thrust, 0.0, 1.0) * full, tq.roll, tq.pitch, tq.yaw)
+        if sp.kind == "torque":
+            tx, ty, tz = self.torque_max
+            r, p, y = (clamp(v, -1.0, 1.0) for v in sp.torque)
+            return ControlInput(clamp(sp.thrust, 0.0, 1.0) * full, r * tx, p * ty, y * tz)
+        ref = sp.reference or self.hold_ref
+        hx, hy, hz = sp.hold_axes
+        yaw = ref.psi
+        if sp.yaw_rate is not None:
+            yaw = wrap_pi(st.psi + sp.yaw_rate / self.position_hz)
+        ref = Reference(st.x if hx else ref.x, st.y if hy else ref.y, st.z if hz else ref.z,
+                        ref.vx, ref.vy, ref.vz, ref.ax, ref.ay, ref.az, yaw)
+        return self._fly_position(t, st, ref)
+
+    def _climb_thrust(self, st: VehicleState, sp: Setpoint) -> float:
+        """ArduPilot's climb-rate reading of SET_ATTITUDE_TARGET thrust: a PI loop on vertical speed."""
+        gains = self.profile.controllers.pid.position
+        kp, ki = gains.velocity_p[2], gains.velocity_i[2]
+        err = sp.thrust - st.vz
+        self._climb_integral = clamp(self._climb_integral + ki * err / self.inner_hz, -self.gravity, self.gravity)
+        accel = kp * err + self._climb_integral
+        tilt = max(math.cos(st.phi) * math.cos(st.theta), 0.5)
+        mass = self.position.limits.mass_kg
+        return clamp(mass * (self.gravity + accel) / tilt, MIN_THRUST * self.full_thrust_n, self.full_thrust_n)
+
+    def _mix_faults(self, u: ControlInput) -> ControlInput:
+        if not self.motor_fault:
+            return u
+        thrusts = list(self.mixer.allocate(u))
+        for motor, kind in self.motor_fault.items():
+            i = motor - 1
+            if kind == "off":
+                thrusts[i] = 0.0
+            elif kind == "stuck":
+                thrusts[i] = self._stuck[motor]
+            else:
+                thrusts[i] *= 0.5
+        return self.mixer.wrench(tuple(thrusts))  # type: ignore[arg-type]
+
+    # --- physics -------------------------------------------------------------------------
+
+    def advance(self, steps: int) -> None:
+        """``steps`` physics steps with ``self.u`` held; the ground holds or stops the vehicle."""
+        u = self.u
+        if self.on_ground:
+            st = self.plant.true_state()
+            lift = u.thrust_n * math.cos(st.phi) * math.cos(st.theta)
+            if not self.armed or lift <= self._weight():
+                self.steps += steps
+                self._plant_offset_steps += steps
+                self._sync_origin()
+                return
+        self.plant.advance(u, steps)
+        self.steps += steps
+        st = self.plant.true_state()
+        if st.z < self.ground_z:
+            self._touchdown(st)
+        else:
+            self.on_ground = False
+
+    def _weight(self) -> float:
+        return self.hover_thrust * self.full_thrust_n
+
+    def _touchdown(self, st: VehicleState) -> None:
+        if not self.on_ground:
+            tilt = max(abs(st.phi), abs(st.theta))
+            if -st.vz > CRASH_SPEED_MPS or tilt > math.radians(45.0):
+                self._crash(f"hard impact ({-st.vz:.1f} m/s, tilt {math.degrees(tilt):.0f} deg)")
+        self._plant_offset_steps += round(self.plant.t / self.dt)
+        self.plant.reset((st.x, st.y, self.ground_z), st.psi)
+        self._sync_origin()
+        self.on_ground = True

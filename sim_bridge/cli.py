@@ -1,0 +1,97 @@
+"""``rasmc-sim-bridge`` / ``python -m sim_bridge``: the paper's plant behind a PX4-SITL-like endpoint.
+
+Bad options or config print one clear error and exit 2; SIGINT and SIGTERM stop the loop
+cleanly (status written, sockets closed, exit 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+from pathlib import Path
+
+from rasmc_offboard.config import ConfigError, InputError
+from sim_bridge.bridge import Bridge, BridgeOptions, api_ports, gcs_ports
+from sim_bridge.lockstep import DEFAULT_TIMEOUT_S
+from sim_bridge.status import status, summary_line, write_status
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0.0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _instance(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if not 0 <= value <= 400:
+        raise argparse.ArgumentTypeError("must be in 0..400 (ports 14540+N .. 18570+N)")
+    return value
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rasmc-sim-bridge", description=__doc__.splitlines()[0])
+    p.add_argument("--plant", choices=("paper", "f450"), default="paper", help="plant model (default paper)")
+    p.add_argument("--scenario", metavar="NAME|PATH", help="scenario: faults, disturbances, link and pilot events")
+    p.add_argument("--config", metavar="FILE", help="vehicle profile YAML (default: the plant's own profile)")
+    p.add_argument("--instance", type=_instance, default=0, metavar="N",
+                   help="SITL instance: binds UDP 14580+N, sends to 14540+N, GCS from 18570+N to 14550")
+    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4", help="personality (default px4)")
+    clock = p.add_mutually_exclusive_group()
+    clock.add_argument("--realtime", action="store_const", dest="time_mode", const="realtime",
+                       help="pace simulated time to the wall clock (default)")
+    clock.add_argument("--lockstep", action="store_const", dest="time_mode", const="lockstep",
+                       help="advance only on the attached client's answers (docs/lockstep.md)")
+    clock.add_argument("--speed", type=_positive, metavar="X", help="pace at X times real time")
+    p.add_argument("--lockstep-timeout", type=_positive, default=DEFAULT_TIMEOUT_S, metavar="S",
+                   help=f"wall seconds to wait for a lockstep answer (default {DEFAULT_TIMEOUT_S})")
+    p.add_argument("--no-gcs", action="store_true", help="no GCS link (port 14550)")
+    p.add_argument("--status-json", type=Path, metavar="FILE", help="write counters and vehicle state here")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    time_mode = "speed" if args.speed is not None else (args.time_mode or "realtime")
+    opts = BridgeOptions(plant=args.plant, scenario=args.scenario, config=args.config, instance=args.instance,
+                         autopilot=args.autopilot, time_mode=time_mode, speed=args.speed or 1.0,
+                         lockstep_timeout_s=args.lockstep_timeout, status_json=args.status_json,
+                         gcs=not args.no_gcs)
+    try:
+        bridge = Bridge(opts)
+    except (ConfigError, InputError, OSError) as exc:
+        print(f"rasmc-sim-bridge: error: {exc}", file=sys.stderr)
+        return 2
+    stop = False
+
+    def request_stop(signum: int, _frame: object) -> None:
+        nonlocal stop
+        stop = True
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    if opts.status_json is not None:
+        path = opts.status_json
+        bridge.on_status = lambda: write_status(path, status(bridge))
+    bound, sent = api_ports(opts.instance)
+    gcs = f"; gcs udp {gcs_ports(opts.instance)[0]} -> 14550" if opts.gcs else ""
+    print(f"rasmc-sim-bridge ready: {opts.autopilot} {opts.plant} {time_mode}; api udp 127.0.0.1:{bound} -> "
+          f"127.0.0.1:{sent}{gcs}", flush=True)
+    try:
+        bridge.run(lambda: stop)
+    finally:
+        data = status(bridge)
+        if opts.status_json is not None:
+            write_status(opts.status_json, data)
+        bridge.close()
+        print(summary_line(data), flush=True)
+    return 0

@@ -1,0 +1,107 @@
+"""Flight-mode numbering of the two autopilot personalities, and what each mode does here.
+
+Internally a mode is a PX4-style name (``"OFFBOARD"``, ``"AUTO.LAND"``) for PX4, or an
+ArduPilot Copter mode name (``"GUIDED"``) for ArduPilot; each maps to one ``Behaviour`` the
+simulated autopilot knows how to fly. The numbers are what goes on the wire:
+
+PX4 ``custom_mode = main << 16 | sub << 24`` (``px4_custom_mode.h``); ArduPilot Copter
+``custom_mode`` is the mode number (``ArduCopter/mode.h``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+
+class Behaviour(Enum):
+    """What the vehicle does in a mode (no RC sticks exist in the bridge: sticks are centred)."""
+
+    MANUAL = "manual"  # level attitude, hover thrust (a pilot holding the sticks centred)
+    ALTITUDE = "altitude"  # level attitude, hold altitude
+    POSITION = "position"  # hold position (PX4 POSCTL and Hold, ArduPilot LOITER / BRAKE)
+    TAKEOFF = "takeoff"
+    LAND = "land"
+    RETURN = "return"  # back to home at the current altitude, then land
+    OFFBOARD = "offboard"  # PX4 OFFBOARD, ArduPilot GUIDED / GUIDED_NOGPS: the companion's setpoints
+
+
+@dataclass(frozen=True)
+class Mode:
+    name: str
+    custom_mode: int
+    behaviour: Behaviour
+
+
+def _px4(main: int, sub: int = 0) -> int:
+    return (main << 16) | (sub << 24)
+
+
+PX4_MODES: tuple[Mode, ...] = (
+    Mode("MANUAL", _px4(1), Behaviour.MANUAL),
+    Mode("ALTCTL", _px4(2), Behaviour.ALTITUDE),
+    Mode("POSCTL", _px4(3), Behaviour.POSITION),
+    Mode("AUTO.TAKEOFF", _px4(4, 2), Behaviour.TAKEOFF),
+    Mode("AUTO.LOITER", _px4(4, 3), Behaviour.POSITION),
+    Mode("AUTO.RTL", _px4(4, 5), Behaviour.RETURN),
+    Mode("AUTO.LAND", _px4(4, 6), Behaviour.LAND),
+    Mode("ACRO", _px4(5), Behaviour.MANUAL),
+    Mode("OFFBOARD", _px4(6), Behaviour.OFFBOARD),
+    Mode("STABILIZED", _px4(7), Behaviour.MANUAL),
+)
+
+ARDUPILOT_MODES: tuple[Mode, ...] = (
+    Mode("STABILIZE", 0, Behaviour.MANUAL),
+    Mode("ALT_HOLD", 2, Behaviour.ALTITUDE),
+    Mode("GUIDED", 4, Behaviour.OFFBOARD),
+    Mode("LOITER", 5, Behaviour.POSITION),
+    Mode("RTL", 6, Behaviour.RETURN),
+    Mode("LAND", 9, Behaviour.LAND),
+    Mode("BRAKE", 17, Behaviour.POSITION),
+    Mode("GUIDED_NOGPS", 20, Behaviour.OFFBOARD),
+)
+
+
+@dataclass(frozen=True)
+class Personality:
+    """What differs between the PX4 and ArduPilot faces of the bridge."""
+
+    name: str
+    mav_autopilot: int  # HEARTBEAT.autopilot: MAV_AUTOPILOT_PX4 12, MAV_AUTOPILOT_ARDUPILOTMEGA 3
+    modes: tuple[Mode, ...]
+    initial_mode: str
+    land_mode: str
+    return_mode: str
+
+    def by_name(self, name: str) -> Mode:
+        for mode in self.modes:
+            if mode.name == name:
+                return mode
+        raise KeyError(name)
+
+    def by_custom_mode(self, custom_mode: int) -> Mode | None:
+        for mode in self.modes:
+            if mode.custom_mode == custom_mode:
+                return mode
+        return None
+
+    def from_set_mode(self, base_mode: float, main: float, sub: float) -> Mode | None:
+        """The mode a DO_SET_MODE (param1..3) or SET_MODE asks for; None when there is no such mode."""
+        if self.name == "px4":
+            if not (base_mode >= 0 and main >= 0 and sub >= 0):
+                return None
+            custom = _px4(int(main), int(sub))
+            mode = self.by_custom_mode(custom)
+            if mode is None and int(main) == 4 and int(sub) == 0:  # AUTO without sub mode: PX4 takes Hold
+                return self.by_name("AUTO.LOITER")
+            return mode
+        return self.by_custom_mode(int(main)) if main >= 0 else None
+
+    @property
+    def is_px4(self) -> bool:
+        return self.name == "px4"
+
+
+PX4 = Personality("px4", 12, PX4_MODES, "AUTO.LOITER", "AUTO.LAND", "AUTO.RTL")
+ARDUPILOT = Personality("ardupilot", 3, ARDUPILOT_MODES, "STABILIZE", "LAND", "RTL")
+PERSONALITIES = {"px4": PX4, "ardupilot": ARDUPILOT}

@@ -1,0 +1,84 @@
+"""The ArduPilot personality: Copter mode numbers, GUIDED, and SET_ATTITUDE_TARGET thrust read as a
+climb rate unless GUID_OPTIONS bit 3 is set; GUID_TIMEOUT levels the vehicle."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from rasmc_offboard import frames
+from sim_bridge.launcher import BridgeProcess
+from sim_bridge.lockstep_client import LockstepClient, Tick
+
+RATE_HZ = 50.0
+GUIDED = 4
+
+
+def test_ardupilot_guided_thrust_semantics(tmp_path: Path) -> None:
+    instance = 9
+    status = tmp_path / "status.json"
+    args = ["--instance", str(instance), "--lockstep", "--no-gcs", "--autopilot", "ardupilot",
+            "--status-json", str(status)]
+    with BridgeProcess(args):
+        c = LockstepClient(instance)
+        try:
+            hb = c.wait_heartbeat()
+            assert (hb.autopilot, hb.custom_mode) == (mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0)  # STABILIZE
+            assert c.attach(RATE_HZ) == 0
+            tick = c.next_tick()
+            assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, GUIDED) == 0
+            assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
+            assert c.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 3.0) == 0  # relative altitude
+            yaw = tick.euler_ned[2]
+
+            def attitude(t: Tick, thrust: float, roll: float = 0.0) -> None:
+                c.answer_attitude(t, roll, 0.0, yaw, thrust)
+
+            tick = c.fly(tick, 6.0, lambda t: c.answer_position(t, 0.0, 0.0, -3.0, yaw), RATE_HZ)
+            assert c.mode() == GUIDED
+            assert tick.position_ned[2] == pytest.approx(-3.0, abs=0.1)
+
+            tick = c.fly(tick, 2.0, lambda t: attitude(t, 0.5), RATE_HZ)  # 0.5: hold altitude
+            assert abs(tick.velocity_ned[2]) < 0.05
+            tick = c.fly(tick, 2.0, lambda t: attitude(t, 0.75), RATE_HZ)  # climb at 0.5 * WPNAV_SPEED_UP
+            assert tick.velocity_ned[2] == pytest.approx(-1.25, abs=0.1)
+            tick = c.fly(tick, 2.0, lambda t: attitude(t, 0.25), RATE_HZ)  # descend at 0.5 * WPNAV_SPEED_DN
+            assert tick.velocity_ned[2] == pytest.approx(0.75, abs=0.1)
+
+            hover = c.param("MOT_THST_HOVER")
+            assert c.set_param("GUID_OPTIONS", 8.0, mavlink.MAV_PARAM_TYPE_INT32) == 8.0  # cast, not bytewise
+            tick = c.fly(tick, 1.0, lambda t: attitude(t, 0.5), RATE_HZ)
+            before = tick.velocity_ned[2]
+            tick = c.fly(tick, 1.0, lambda t: attitude(t, 0.5), RATE_HZ)  # real throttle above hover: accelerates
+            assert tick.velocity_ned[2] < before - 0.5
+            tick = c.fly(tick, 1.0, lambda t: attitude(t, hover), RATE_HZ)
+            before = tick.velocity_ned[2]
+            tick = c.fly(tick, 1.0, lambda t: attitude(t, hover), RATE_HZ)  # hover throttle: speed holds
+            assert tick.velocity_ned[2] == pytest.approx(before, abs=0.15)  # only drag acts
+
+            # Rejected: a non-unit quaternion, some-but-not-all rate bits.
+            q = [2.0, 0.0, 0.0, 0.0]
+            c.mav.set_attitude_target_send(tick.time_boot_ms, 1, 1, 7, q, 0, 0, 0, 0.5)
+            tick = c.next_tick()
+            c.mav.set_attitude_target_send(tick.time_boot_ms, 1, 1, 1, list(frames.quat_from_euler(0, 0, yaw)),
+                                           0, 0, 0, 0.5)
+            tick = c.next_tick()
+
+            # GUID_TIMEOUT (3 s): without a valid setpoint the vehicle levels out and holds.
+            assert c.set_param("GUID_OPTIONS", 0.0, mavlink.MAV_PARAM_TYPE_INT32) == 0.0
+            tick = c.fly(tick, 3.0, lambda t: attitude(t, 0.5), RATE_HZ)
+            tick = c.fly(tick, 1.0, lambda t: attitude(t, 0.5, roll=0.15), RATE_HZ)
+            assert tick.euler_ned[0] == pytest.approx(0.15, abs=0.02)
+            tick = c.fly(tick, 2.0, lambda t: attitude(t, math.nan), RATE_HZ)
+            assert tick.euler_ned[0] == pytest.approx(0.15, abs=0.02)  # still within the timeout
+            tick = c.fly(tick, 2.0, lambda t: attitude(t, math.nan), RATE_HZ)
+            assert abs(tick.euler_ned[0]) < 0.03 and abs(tick.velocity_ned[2]) < 0.3  # levelled, holding
+            assert c.mode() == GUIDED
+        finally:
+            c.close()
+    data = json.loads(status.read_text())
+    assert data["setpoints_rejected"] >= 4 * RATE_HZ

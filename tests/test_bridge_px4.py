@@ -1,0 +1,213 @@
+"""The PX4 personality against a real pymavlink client, in lockstep (deterministic, faster than real time).
+
+Each test has its own ``--instance`` (its own ports), so the file runs in parallel with the others.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from sim_bridge.launcher import BridgeProcess
+from sim_bridge.lockstep_client import LockstepClient, Tick
+
+HOLD, OFFBOARD, POSCTL, LAND = 50593792, 393216, 196608, 100925440
+ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
+RATE_HZ = 50.0
+TICKS_PER_S = int(RATE_HZ)
+
+
+@contextmanager
+def lockstep_bridge(instance: int, tmp_path: Path, *extra: str) -> Iterator[tuple[LockstepClient, Path]]:
+    status = tmp_path / f"status{instance}.json"
+    # a generous lockstep timeout: on a loaded 2-core CI machine a 0.5 s stall must not advance time
+    args = ["--instance", str(instance), "--lockstep", "--lockstep-timeout", "5", "--no-gcs", "--status-json",
+            str(status), *extra]
+    with BridgeProcess(args) as bridge:
+        client = LockstepClient(instance)
+        try:
+            yield client, status
+        finally:
+            client.close()
+    assert bridge.summary, bridge.output  # stopped cleanly and said so
+
+
+def fly(c: LockstepClient, tick: Tick, seconds: float, answer) -> Tick:
+    return c.fly(tick, seconds, answer, RATE_HZ)
+
+
+def takeoff(c: LockstepClient) -> Tick:
+    return c.takeoff(RATE_HZ)
+
+
+def enter_offboard(c: LockstepClient, tick: Tick, answer) -> Tick:
+    tick = fly(c, tick, 1.2, answer)  # PX4's entry rule: about a second of stream first
+    tick = c.next_tick()
+    assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ACCEPTED
+    answer(tick)
+    tick = c.next_tick()
+    assert c.mode() == OFFBOARD
+    return tick
+
+
+def test_signs_agree_with_px4(tmp_path: Path) -> None:
+    with lockstep_bridge(1, tmp_path) as (c, _):
+        tick = takeoff(c)
+        hover = c.param("MPC_THR_HOVER")
+
+        def level(t: Tick) -> None:
+            c.answer_attitude(t, 0.0, 0.0, 0.0, hover)
+
+        tick = enter_offboard(c, tick, level)
+        start = tick
+        tick = fly(c, tick, 3.0, level)  # hover at MPC_THR_HOVER holds altitude
+        assert tick.position_ned[2] == pytest.approx(start.position_ned[2], abs=0.05)
+        assert abs(tick.velocity_ned[2]) < 0.02
+        assert abs(tick.euler_ned[2]) < 1e-3  # facing north: PX4 yaw 0
+
+        before = tick
+        tick = fly(c, tick, 1.0, lambda t: c.answer_attitude(t, 0.1, 0.0, 0.0, hover))
+        assert tick.euler_ned[0] == pytest.approx(0.1, abs=0.01)
+        assert tick.velocity_ned[1] - before.velocity_ned[1] > 0.5  # +roll accelerates east
+        assert abs(tick.velocity_ned[0] - before.velocity_ned[0]) < 0.05
+
+        tick = fly(c, tick, 2.0, level)
+        before = tick
+        tick = fly(c, tick, 1.0, lambda t: c.answer_attitude(t, 0.0, 0.1, 0.0, hover))
+        assert tick.euler_ned[1] == pytest.approx(0.1, abs=0.01)
+        assert tick.velocity_ned[0] - before.velocity_ned[0] < -0.5  # +pitch accelerates south
+        assert abs(tick.velocity_ned[1] - before.velocity_ned[1]) < 0.1
+
+        tick = fly(c, tick, 1.0, lambda t: c.answer_attitude(t, 0.0, 0.0, 0.3, hover))
+        assert tick.euler_ned[2] > 0.2  # +yaw turns clockwise seen from above (towards east)
+
+
+def test_offboard_needs_a_prior_stream_and_fails_safe(tmp_path: Path) -> None:
+    with lockstep_bridge(2, tmp_path) as (c, status):
+        c.wait_heartbeat()
+        assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == TEMPORARILY_REJECTED  # no stream at all
+        assert c.set_param("COM_OF_LOSS_T", 0.5) == pytest.approx(0.5)
+        land = struct.unpack("<f", struct.pack("<i", 4))[0]  # PX4 sends INT32 bytewise
+        assert c.set_param("COM_OBL_RC_ACT", land, mavlink.MAV_PARAM_TYPE_INT32) == land
+        tick = takeoff(c)
+        nan = math.nan
+
+        def level(t: Tick) -> None:
+            c.answer_attitude(t, 0.0, 0.0, 0.0, 0.39)
+
+        # The hold setpoints answering takeoff's ticks were a stream: break it (invalid setpoints are
+        # no proof of life), then offer a stream too young for PX4's entry rule.
+        tick = fly(c, tick, 1.0, lambda t: c.answer_attitude(t, nan, 0.0, 0.0, nan))
+        tick = fly(c, tick, 0.4, level)
+        tick = c.next_tick()
+        assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == TEMPORARILY_REJECTED
+        tick = enter_offboard(c, tick, level)
+        last_valid = tick.time_boot_ms
+        # Non-finite setpoints still answer the lockstep ticks but are no proof of life: the loss
+        # failsafe fires COM_OF_LOSS_T after the last valid one, into COM_OBL_RC_ACT (4: Land).
+        while c.mode() == OFFBOARD:
+            c.answer_attitude(tick, nan, 0.0, 0.0, nan)
+            tick = c.next_tick()
+        assert c.mode() == LAND
+        loss_after_s = (tick.time_boot_ms - last_valid) / 1000.0
+        assert 0.5 <= loss_after_s <= 0.5 + 3.0 / RATE_HZ
+    data = json.loads(status.read_text())
+    assert data["setpoints_rejected"] >= 25 and data["vehicle"]["failsafes"] == 1
+    assert any("offboard loss" in e for e in data["events"])
+
+
+def test_pilot_switch_and_offboard_requests_after_override(tmp_path: Path) -> None:
+    scenario = tmp_path / "pilot.yaml"
+    scenario.write_text("name: pilot\nduration_s: 30\ntrajectory: {kind: hover}\n"
+                        "initial: {yaw_rad: 1.5707963}\npilot_switch: {t_s: 1.0, mode: POSCTL}\n")
+    with lockstep_bridge(3, tmp_path, "--scenario", str(scenario)) as (c, status):
+        tick = takeoff(c)
+        tick = enter_offboard(c, tick, c.answer_hold)
+        entered = tick.time_boot_ms
+        while c.mode() == OFFBOARD:
+            c.answer_hold(tick)
+            tick = c.next_tick()
+        assert c.mode() == POSCTL
+        assert (tick.time_boot_ms - entered) / 1000.0 == pytest.approx(1.0, abs=0.1)
+        assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ACCEPTED  # PX4 lets it; the bridge counts it
+        c.answer_hold(tick)
+    vehicle = json.loads(status.read_text())["vehicle"]
+    assert vehicle["pilot_override"] and vehicle["offboard_requests_after_override"] == 1
+
+
+def test_failure_injection_is_gated_and_a_motor_off_crashes(tmp_path: Path) -> None:
+    with lockstep_bridge(4, tmp_path) as (c, status):
+        tick = takeoff(c)
+        assert c.command(mavlink.MAV_CMD_INJECT_FAILURE, 101, 1, 1) == DENIED  # SYS_FAILURE_EN = 0
+        one = struct.unpack("<f", struct.pack("<i", 1))[0]
+        c.set_param("SYS_FAILURE_EN", one, mavlink.MAV_PARAM_TYPE_INT32)
+        assert c.command(mavlink.MAV_CMD_INJECT_FAILURE, 0, 1, 0) == UNSUPPORTED  # gyro: not simulated
+        assert c.command(mavlink.MAV_CMD_INJECT_FAILURE, 101, 5, 1) == UNSUPPORTED  # motor SLOW
+        assert c.command(mavlink.MAV_CMD_INJECT_FAILURE, 101, 1, 1) == ACCEPTED
+        for _ in range(5 * TICKS_PER_S):
+            c.answer_hold(tick)
+            tick = c.next_tick()
+            if not c.armed():
+                break
+        assert not c.armed()  # a quad with a motor off loses attitude: PX4's failure detector ends it
+    vehicle = json.loads(status.read_text())["vehicle"]
+    assert vehicle["crashed"] and vehicle["motor_faults"] == {"1": "off"}
+
+
+def test_protocol_details(tmp_path: Path) -> None:
+    with lockstep_bridge(5, tmp_path) as (c, _):
+        c.wait_heartbeat()
+        hb = c.heartbeat
+        assert (hb.type, hb.autopilot, hb.base_mode, hb.custom_mode) == (2, 12, 1, HOLD)
+        assert hb.get_srcSystem() == 1 and hb.get_srcComponent() == 1
+        assert c.command(mavlink.MAV_CMD_REQUEST_MESSAGE, 148) == ACCEPTED
+        version = c.reply(lambda m: m.get_type() == "AUTOPILOT_VERSION")
+        assert version.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+        assert c.command(mavlink.MAV_CMD_REQUEST_MESSAGE, 242) == ACCEPTED
+        c.reply(lambda m: m.get_type() == "HOME_POSITION")
+        assert c.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 9999, 1000) == FAILED
+        assert c.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 105, 5000) == ACCEPTED  # HIGHRES_IMU at 200 Hz
+        assert c.command(12345) == UNSUPPORTED
+        c.mav.command_long_send(7, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+        assert c.reply(lambda m: m.get_type() == "COMMAND_ACK").result == FAILED  # another system's command
+        assert c.param("SYS_FAILURE_EN") == 0.0  # bytewise int 0
+        c.mav.param_request_read_send(1, 1, b"NO_SUCH_PARAM", -1)
+        assert c.reply(lambda m: m.get_type() == "PARAM_ERROR").error == mavlink.MAV_PARAM_ERROR_DOES_NOT_EXIST
+        c.mav.param_request_list_send(1, 1)
+        first = c.reply(lambda m: m.get_type() == "PARAM_VALUE")
+        names = {first.param_id}
+        while len(names) < first.param_count:
+            names.add(c.reply(lambda m: m.get_type() == "PARAM_VALUE").param_id)
+        assert {"COM_OF_LOSS_T", "COM_OBL_RC_ACT", "MPC_THR_HOVER", "SYS_FAILURE_EN", "MIS_TAKEOFF_ALT"} <= names
+        assert c.set_param("MPC_THR_HOVER", math.inf) == c.param("MPC_THR_HOVER")  # refused, value unchanged
+        c.mav.timesync_send(0, 123456789)
+        sync = c.reply(lambda m: m.get_type() == "TIMESYNC")
+        assert sync.ts1 == 123456789 and sync.tc1 == 0  # sim time still 0: lockstep waits for an attach
+        c.mav.ping_send(42, 7, 0, 0)
+        ping = c.reply(lambda m: m.get_type() == "PING")
+        assert (ping.time_usec, ping.seq, ping.target_system) == (42, 7, 255)
+
+        assert c.attach(RATE_HZ) == ACCEPTED
+        tick = c.next_tick()
+        counts: dict[str, int] = {}
+        for _ in range(TICKS_PER_S):  # one simulated second
+            c.answer_hold(tick)
+            while True:
+                msg = c.recv()
+                counts[msg.get_type()] = counts.get(msg.get_type(), 0) + 1
+                if msg.get_type() == "ATTITUDE":
+                    break
+            tick = c.tick_from(msg)
+        assert counts["HIGHRES_IMU"] == pytest.approx(200, abs=2)
+        assert counts["ATTITUDE_QUATERNION"] == pytest.approx(50, abs=2)
+        assert counts["ATTITUDE"] == TICKS_PER_S  # only as lockstep ticks while attached
+        assert counts.get("SYSTEM_TIME", 0) in (1, 2)
+        assert c.command(mavlink.MAV_CMD_USER_1, 1, 333) == DENIED  # not a whole number of ms
+        c.answer_hold(tick)

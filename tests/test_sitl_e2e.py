@@ -1,0 +1,176 @@
+"""The node flying the bridge end to end over real MAVLink on 127.0.0.1 (lockstep keeps it fast).
+
+Each test uses its own SITL instance number, so ports never collide under pytest-xdist. Instance N
+uses UDP 14540+N, 14580+N and 18570+N, so two instances 40 apart would share a port: every test in
+this suite takes its instance from 1-39 (0, the default, is left to a SITL the developer runs).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from rasmc_offboard.experiment import prepare, simulate
+from rasmc_offboard.flight_log import read_flight_log
+from rasmc_offboard.sitl import SitlOptions, run_sitl
+from sim_bridge.launcher import BridgeProcess
+
+CONFIG = "paper_tuned"
+
+
+def sitl(tmp_path: Path, scenario: str, instance: int, **kw) -> dict:
+    result, code = run_sitl(SitlOptions(scenario=scenario, config=CONFIG, instance=instance, out_dir=tmp_path, **kw))
+    assert code == 0, result["outcome"]
+    return result
+
+
+def test_paper_helix_over_mavlink_matches_the_offline_run(tmp_path: Path) -> None:
+    flown = sitl(tmp_path, "paper_helix", 20, setpoint="actuator")
+    offline, _ = simulate(prepare("paper_helix", "paper", CONFIG), "rasmc")
+    for name, phase in offline["phases"].items():
+        over_mavlink = flown["phases"][name]["pos_err_rms_m"]
+        assert over_mavlink <= phase["pos_err_rms_m"] * 1.10 + 0.005, (name, over_mavlink, phase["pos_err_rms_m"])
+        assert over_mavlink >= phase["pos_err_rms_m"] * 0.90 - 0.005, (name, over_mavlink, phase["pos_err_rms_m"])
+    assert flown["outcome"]["reason"] == "done"
+    assert flown["vehicle_final"] == {"mode": "AUTO.LAND", "armed": False, "landed": True, "crashed": False,
+                                      "offboard_requests_after_override": 0}
+    assert flown["link"]["lockstep"] and flown["link"]["nonfinite_setpoints_blocked"] == 0
+    assert Path(flown["logs"]["tlog"]).stat().st_size > 0
+
+
+def test_attitude_setpoints_fly_through_the_autopilots_inner_loop(tmp_path: Path) -> None:
+    flown = sitl(tmp_path, "pilot_override", 21, setpoint="attitude")
+    phase = flown["phases"]["before_override"]
+    assert phase["pos_err_max_m"] < 0.3
+    assert not flown["vehicle_final"]["crashed"]
+
+
+def test_pilot_override_is_respected(tmp_path: Path) -> None:
+    flown = sitl(tmp_path, "pilot_override", 22)
+    assert flown["pilot_override"]["detected"]
+    assert flown["pilot_override"]["t_s"] == pytest.approx(6.0, abs=0.05)
+    assert flown["outcome"]["reason"] == "override"
+    final = flown["vehicle_final"]
+    assert final["mode"] == "POSCTL" and final["armed"] and not final["crashed"]
+    assert final["offboard_requests_after_override"] == 0
+    events = [e["event"] for e in read_flight_log(flown["logs"]["flight_log"]).events]
+    assert "pilot_override" in events and "handed_back" not in events  # the pilot has it: no mode change from us
+
+
+def test_telemetry_loss_is_detected_and_the_vehicle_ends_safe(tmp_path: Path) -> None:
+    flown = sitl(tmp_path, "telemetry_loss", 23, realtime=True)
+    failsafe = flown["failsafe"]
+    assert failsafe["triggered"] and "no telemetry" in failsafe["reason"]
+    assert failsafe["detection_latency_s"] < 0.5
+    assert failsafe["t_s"] == pytest.approx(8.0 + failsafe["detection_latency_s"], abs=0.1)
+    final = flown["vehicle_final"]
+    assert final["mode"] in ("AUTO.LOITER", "AUTO.LAND") and not final["crashed"]
+
+
+def _fly_subprocess(instance: int, log_dir: Path) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "rasmc_offboard.cli", "fly", "--connect", f"udpin://127.0.0.1:{14540 + instance}",
+         "--config", CONFIG, "--scenario", "paper_helix", "--setpoint", "actuator", "--auto",
+         "--log-dir", str(log_dir)],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _wait_for_steps(log_dir: Path, t_min: float, timeout_s: float = 20.0) -> Path:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        logs = list(log_dir.glob("*.jsonl"))
+        if logs:
+            log = read_flight_log(logs[0])
+            if log.steps and log.steps[-1]["t"] >= t_min:
+                return logs[0]
+        time.sleep(0.05)
+    raise TimeoutError(f"no flight log with steps past {t_min} s in {log_dir}")
+
+
+@pytest.mark.parametrize(("sig", "instance"), [(signal.SIGTERM, 24), (signal.SIGINT, 25)])
+def test_signal_mid_flight_hands_back_and_exits_cleanly(tmp_path: Path, sig: int, instance: int) -> None:
+    status = tmp_path / "status.json"
+    with BridgeProcess(["--instance", str(instance), "--lockstep", "--lockstep-timeout", "1.5",
+                        "--config", f"config/{CONFIG}.yaml", "--scenario", "paper_helix",
+                        "--status-json", str(status)]):
+        node = _fly_subprocess(instance, tmp_path)
+        try:
+            log_path = _wait_for_steps(tmp_path, 3.0)
+            node.send_signal(sig)
+            out, _ = node.communicate(timeout=30)
+        finally:
+            if node.poll() is None:
+                node.kill()
+        assert node.returncode == 0, out
+    log = read_flight_log(log_path)
+    assert not log.truncated
+    events = {e["event"]: e for e in log.events}
+    assert events["finish"]["reason"] == "signal"
+    assert events["handed_back"]["mode"] == "AUTO.LOITER"
+    assert "summary" in events
+    assert json.loads(status.read_text())["vehicle"]["mode"] == "AUTO.LOITER"
+
+
+def test_a_flight_log_cut_by_sigkill_still_reads(tmp_path: Path) -> None:
+    with BridgeProcess(["--instance", "26", "--lockstep", "--lockstep-timeout", "1.5",
+                        "--config", f"config/{CONFIG}.yaml", "--scenario", "paper_helix"]):
+        node = _fly_subprocess(26, tmp_path)
+        try:
+            log_path = _wait_for_steps(tmp_path, 2.0)
+            os.kill(node.pid, signal.SIGKILL)
+            node.wait(10)
+        finally:
+            if node.poll() is None:
+                node.kill()
+    log = read_flight_log(log_path)
+    assert log.steps and log.steps[-1]["t"] >= 2.0
+    report = subprocess.run([sys.executable, "-m", "rasmc_offboard.cli", "report", str(log_path), "--out",
+                             str(tmp_path / "report")], capture_output=True, text=True, timeout=120)
+    assert report.returncode == 0, report.stderr
+    data = json.loads((tmp_path / "report" / "report.json").read_text())
+    assert data["steps"] == len(log.steps) and data["phases"]["nominal"]["pos_err_rms_m"] is not None
+
+
+def _hostile_sender(port: int, stop: threading.Event, sent: list[int]) -> None:
+    """Garbage, a bad CRC, and well-formed telemetry from a foreign system, at the node's port."""
+    foreign = mavlink.MAVLink(None, srcSystem=42, srcComponent=1)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rng = __import__("random").Random(5)
+    try:
+        while not stop.is_set():
+            attitude = foreign.attitude_encode(1000, 3.0, -3.0, 1.0, 50.0, 50.0, 50.0).pack(foreign)
+            bad_crc = bytearray(attitude)
+            bad_crc[-1] ^= 0xFF
+            for datagram in (bytes(rng.getrandbits(8) for _ in range(40)), bytes(bad_crc), attitude, attitude[:7]):
+                sock.sendto(datagram, ("127.0.0.1", port))
+                sent[0] += 1
+            time.sleep(0.002)
+    finally:
+        sock.close()
+
+
+def test_hostile_datagrams_and_foreign_telemetry_change_nothing(tmp_path: Path) -> None:
+    clean = sitl(tmp_path / "clean", "pilot_override", 27)
+    stop, sent = threading.Event(), [0]
+    sender = threading.Thread(target=_hostile_sender, args=(14540 + 28, stop, sent), daemon=True)
+    sender.start()
+    try:
+        attacked = sitl(tmp_path / "attacked", "pilot_override", 28)
+    finally:
+        stop.set()
+        sender.join(5)
+    assert sent[0] > 100
+    assert attacked["link"]["rejected_frames"] > 0 and attacked["link"]["foreign_dropped"] > 0
+    for name, phase in clean["phases"].items():
+        assert attacked["phases"][name]["pos_err_rms_m"] == pytest.approx(phase["pos_err_rms_m"], rel=1e-9, abs=1e-12)
+    assert attacked["vehicle_final"] == clean["vehicle_final"]
