@@ -102,7 +102,7 @@ def write_figures(records: Sequence[FlightRecord], out_dir: str | Path, command:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     head = records[0]
-    tag = f"{head.scenario} on {head.plant} plant"
+    tag = f"{head.scenario} over {head.plant}" if "MAVLink" in head.plant else f"{head.scenario} on {head.plant} plant"
     stem = head.controller if len(records) == 1 else "compare"
     paths = [
         _tracking(records, (0, 1, 2), (0, 1, 2), ("x", "y", "z"), "m", f"Position tracking: {tag}",

@@ -15,7 +15,7 @@ from rasmc_offboard.flight_record import FlightRecord
 
 def record_from_log(log: LogContents) -> FlightRecord:
     h = log.header
-    rec = FlightRecord(h.get("scenario", "?"), h.get("controller", "?"), f"mavlink:{h.get('autopilot', '?')}")
+    rec = FlightRecord(h.get("scenario", "?"), h.get("controller", "?"), f"MAVLink ({h.get('autopilot', '?')})")
     for row in log.steps:
         rec.t.append(row["t"])
         rec.state.append(tuple(row["state"]))

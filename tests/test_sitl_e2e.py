@@ -174,3 +174,38 @@ def test_hostile_datagrams_and_foreign_telemetry_change_nothing(tmp_path: Path) 
     for name, phase in clean["phases"].items():
         assert attacked["phases"][name]["pos_err_rms_m"] == pytest.approx(phase["pos_err_rms_m"], rel=1e-9, abs=1e-12)
     assert attacked["vehicle_final"] == clean["vehicle_final"]
+
+
+def _profile(tmp_path: Path, safety_yaml: str) -> str:
+    path = tmp_path / "profile.yaml"
+    path.write_text(f"base: {CONFIG}\nname: guarded\nsafety:\n{safety_yaml}")
+    return str(path)
+
+
+def _scenario(tmp_path: Path, trajectory_yaml: str) -> str:
+    path = tmp_path / "scenario.yaml"
+    path.write_text("name: guard\nplant: paper\nduration_s: 14\ninitial: {position_m: [0, 0, 0]}\n"
+                    f"trajectory:\n{trajectory_yaml}")
+    return str(path)
+
+
+def test_leaving_the_geofence_hands_back_to_hold(tmp_path: Path) -> None:
+    scenario = _scenario(tmp_path, "  kind: waypoints\n  waypoints:\n"
+                                   "    - {t_s: 0, position_m: [0, 0, 2]}\n    - {t_s: 4, position_m: [0, 0, 2]}\n"
+                                   "    - {t_s: 10, position_m: [12, 0, 2]}\n")
+    result, code = run_sitl(SitlOptions(scenario=scenario, config=_profile(tmp_path, "  geofence: {radius_m: 5.0}\n"),
+                                        instance=29, out_dir=tmp_path))
+    assert code == 0
+    assert result["failsafe"]["triggered"] and result["failsafe"]["reason"].startswith("geofence")
+    assert 4.0 < result["failsafe"]["t_s"] < 10.0
+    assert result["vehicle_final"]["mode"] == "AUTO.LOITER" and not result["vehicle_final"]["crashed"]
+
+
+def test_sustained_tracking_error_hands_back_to_hold(tmp_path: Path) -> None:
+    scenario = _scenario(tmp_path, "  kind: step\n  center_m: [0, 0, 2]\n  step_m: [3, 0, 0]\n  step_time_s: 6\n")
+    profile = _profile(tmp_path, "  tracking_error_max_m: 0.5\n  tracking_error_time_s: 0.3\n")
+    result, code = run_sitl(SitlOptions(scenario=scenario, config=profile, instance=19, out_dir=tmp_path))
+    assert code == 0
+    assert result["failsafe"]["triggered"] and result["failsafe"]["reason"].startswith("tracking error")
+    assert 6.3 <= result["failsafe"]["t_s"] < 7.0
+    assert result["vehicle_final"]["mode"] == "AUTO.LOITER"
