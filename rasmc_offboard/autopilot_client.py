@@ -144,16 +144,6 @@ class AutopilotClient:
         if result != MAV_RESULT_ACCEPTED:
             raise CommandError(f"{what}: autopilot answered {MAV_RESULT_NAMES.get(result, result)}")
 
-    async def set_mode(self, name: str) -> int:
-        return await self.command(mavlink.MAV_CMD_DO_SET_MODE, *modes.do_set_mode_params(self.autopilot, name))
-
-    def request_mode(self, name: str) -> None:
-        """Fire-and-forget mode request (the ACK still lands in ``handle``)."""
-        self.send_command(mavlink.MAV_CMD_DO_SET_MODE, *modes.do_set_mode_params(self.autopilot, name))
-
-    async def arm(self, arm: bool = True) -> int:
-        return await self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if arm else 0.0)
-
     async def set_message_interval(self, message_id: int, rate_hz: float) -> int:
         return await self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, float(message_id), 1e6 / rate_hz)
 

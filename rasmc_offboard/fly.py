@@ -44,7 +44,6 @@ def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
     stats = node.stats
     period = 1.0 / node.control_hz
     jitter = _percentiles_ms(_jitter(stats.tick_wall_s, period))
-    override = node.override_detected
     return {
         "outcome": {"reason": node.outcome.reason, "detail": node.outcome.detail},
         "link": {
@@ -57,7 +56,7 @@ def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
             "lockstep": node.lockstep,
         },
         "failsafe": {k: node.failsafe.get(k) for k in ("triggered", "reason", "t_s", "detection_latency_s")},
-        "pilot_override": {"detected": override is not None, "t_s": override[0] if override else None},
+        "pilot_override": {"detected": node.override_detected, "t_s": node.override_t_s},
         "hover_thrust": {"final": node.hover.hover, "updates": node.hover.updates},
         "logs": {"flight_log": str(flight_log), "tlog": str(tlog)},
         "mean_latency_ms": statistics.fmean(stats.latency_s) * 1000.0 if stats.latency_s else None,

@@ -94,7 +94,6 @@ class Outcome:
     reason: str = "done"  # done | failsafe | override | signal | error
     detail: str = ""
     t_s: float | None = None  # scenario time of the event
-    wall: float | None = None  # companion monotonic time of the event
 
 
 class NodeError(RuntimeError):
@@ -133,7 +132,8 @@ class OffboardNode:
         self.offboard_pending: asyncio.Future[int] | None = None
         self.arm_pending: asyncio.Future[int] | None = None
         self.proof_of_life_since_ms: int | None = None
-        self.override_detected: tuple[float | None, float] | None = None
+        self.override_detected = False
+        self.override_t_s: float | None = None
         self.offboard_requests_after_override = 0
         self.requested_mode: str | None = None
         self.error: str | None = None
@@ -151,7 +151,7 @@ class OffboardNode:
     def _finish(self, reason: str, detail: str = "") -> None:
         if self.finished.is_set():
             return
-        self.outcome = Outcome(reason, detail, self._scenario_time(), time.monotonic())
+        self.outcome = Outcome(reason, detail, self._scenario_time())
         self.log.event("finish", self._scenario_time(), reason=reason, detail=detail)
         self.finished.set()
 
@@ -198,13 +198,13 @@ class OffboardNode:
         previous = self.client.status.mode_changes[-1][0]
         self.log.event("mode", self._scenario_time(), from_=previous, to=new_mode)
         if previous == offboard and new_mode != offboard and new_mode != self.requested_mode \
-                and self.override_detected is None and self.phase in (Phase.IN_CONTROL, Phase.PROOF_OF_LIFE):
-            self.override_detected = (self._scenario_time(), time.monotonic())
+                and not self.override_detected and self.phase in (Phase.IN_CONTROL, Phase.PROOF_OF_LIFE):
+            self.override_detected, self.override_t_s = True, self._scenario_time()
             self.log.event("pilot_override", self._scenario_time(), mode=new_mode)
             self._stop_streaming("pilot override")
             self._finish("override", f"mode changed to {new_mode} without the node asking")
         elif new_mode == offboard and self.phase == Phase.PROOF_OF_LIFE and not self.opts.auto \
-                and self.override_detected is None:
+                and not self.override_detected:
             self._take_control("the pilot selected OFFBOARD")
 
     def _take_control(self, why: str) -> None:

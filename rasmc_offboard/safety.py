@@ -33,7 +33,7 @@ class SafetyConfig:
     geofence: Geofence = field(default_factory=Geofence)
     tracking_error_max_m: float = field(default=1.5, metadata=bounds(gt=0.0))
     tracking_error_time_s: float = field(default=1.0, metadata=bounds(ge=0.0))
-    tracking_guard_after_s: float = field(default=5.0, metadata=bounds(ge=0.0),)
+    tracking_guard_after_s: float = field(default=5.0, metadata=bounds(ge=0.0))  # skip the start transient
 
 
 def geofence_breach(fence: Geofence, state: VehicleState, origin: tuple[float, float, float]) -> str | None:

@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
+from rasmc_offboard import modes as wire
+
 
 class Behaviour(Enum):
     """What the vehicle does in a mode (no RC sticks exist in the bridge: sticks are centred)."""
@@ -33,33 +35,23 @@ class Mode:
     behaviour: Behaviour
 
 
-def _px4(main: int, sub: int = 0) -> int:
-    return (main << 16) | (sub << 24)
+def _modes(numbers: dict[str, int], behaviours: dict[str, Behaviour]) -> tuple[Mode, ...]:
+    """The wire numbers come from ``rasmc_offboard.modes`` (one table for node and bridge)."""
+    return tuple(Mode(name, numbers[name], behaviour) for name, behaviour in behaviours.items())
 
 
-PX4_MODES: tuple[Mode, ...] = (
-    Mode("MANUAL", _px4(1), Behaviour.MANUAL),
-    Mode("ALTCTL", _px4(2), Behaviour.ALTITUDE),
-    Mode("POSCTL", _px4(3), Behaviour.POSITION),
-    Mode("AUTO.TAKEOFF", _px4(4, 2), Behaviour.TAKEOFF),
-    Mode("AUTO.LOITER", _px4(4, 3), Behaviour.POSITION),
-    Mode("AUTO.RTL", _px4(4, 5), Behaviour.RETURN),
-    Mode("AUTO.LAND", _px4(4, 6), Behaviour.LAND),
-    Mode("ACRO", _px4(5), Behaviour.MANUAL),
-    Mode("OFFBOARD", _px4(6), Behaviour.OFFBOARD),
-    Mode("STABILIZED", _px4(7), Behaviour.MANUAL),
-)
+PX4_MODES: tuple[Mode, ...] = _modes(wire.PX4_MODES, {
+    "MANUAL": Behaviour.MANUAL, "ALTCTL": Behaviour.ALTITUDE, "POSCTL": Behaviour.POSITION,
+    "AUTO.TAKEOFF": Behaviour.TAKEOFF, "AUTO.LOITER": Behaviour.POSITION, "AUTO.RTL": Behaviour.RETURN,
+    "AUTO.LAND": Behaviour.LAND, "ACRO": Behaviour.MANUAL, "OFFBOARD": Behaviour.OFFBOARD,
+    "STABILIZED": Behaviour.MANUAL,
+})
 
-ARDUPILOT_MODES: tuple[Mode, ...] = (
-    Mode("STABILIZE", 0, Behaviour.MANUAL),
-    Mode("ALT_HOLD", 2, Behaviour.ALTITUDE),
-    Mode("GUIDED", 4, Behaviour.OFFBOARD),
-    Mode("LOITER", 5, Behaviour.POSITION),
-    Mode("RTL", 6, Behaviour.RETURN),
-    Mode("LAND", 9, Behaviour.LAND),
-    Mode("BRAKE", 17, Behaviour.POSITION),
-    Mode("GUIDED_NOGPS", 20, Behaviour.OFFBOARD),
-)
+ARDUPILOT_MODES: tuple[Mode, ...] = _modes(wire.ARDUPILOT_MODES, {
+    "STABILIZE": Behaviour.MANUAL, "ALT_HOLD": Behaviour.ALTITUDE, "GUIDED": Behaviour.OFFBOARD,
+    "LOITER": Behaviour.POSITION, "RTL": Behaviour.RETURN, "LAND": Behaviour.LAND, "BRAKE": Behaviour.POSITION,
+    "GUIDED_NOGPS": Behaviour.OFFBOARD,
+})
 
 
 @dataclass(frozen=True)
@@ -90,7 +82,7 @@ class Personality:
         if self.name == "px4":
             if not (base_mode >= 0 and main >= 0 and sub >= 0):
                 return None
-            custom = _px4(int(main), int(sub))
+            custom = (int(main) << 16) | (int(sub) << 24)  # px4_custom_mode.h
             mode = self.by_custom_mode(custom)
             if mode is None and int(main) == 4 and int(sub) == 0:  # AUTO without sub mode: PX4 takes Hold
                 return self.by_name("AUTO.LOITER")
