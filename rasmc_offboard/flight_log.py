@@ -52,7 +52,11 @@ class FlightLog:
     def _write(self, row: dict[str, Any]) -> None:
         if self._file is None:
             return
-        self._file.write(json.dumps(_finite_or_none(row), separators=(",", ":")) + "\n")
+        try:
+            line = json.dumps(row, separators=(",", ":"), allow_nan=False)
+        except ValueError:  # a NaN or inf somewhere: JSON has none, write null (rare, so checked only then)
+            line = json.dumps(_finite_or_none(row), separators=(",", ":"))
+        self._file.write(line + "\n")
         self.rows += 1
         now = self._clock()
         if now - self._last_flush >= self._flush_interval:
