@@ -22,8 +22,54 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/rasmc-offboard bench --json out/bench.json
 
+.PHONY: results
+results: $(STAMP)
+	$(BIN)/python -m rasmc_offboard.results_doc
+
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache
+
+# --- the onboard service (docs/deployment.md) -------------------------------------------------
+# Paths and the user are the unit's (systemd/rasmc-offboard.service): change them together.
+PREFIX := /opt/rasmc-offboard
+ETCDIR := /etc/rasmc-offboard
+UNITDIR := /etc/systemd/system
+SERVICE_USER := rasmc
+EXTRAS ?= mavsdk
+
+.PHONY: check-unit install
+
+# systemd-analyze verify (clean: no warning at all) and the security exposure (<= 3.0).
+check-unit:
+	sh scripts/check_unit.sh systemd/rasmc-offboard.service
+
+# As root on Raspberry Pi OS / Ubuntu (Python 3.11+ with venv: apt install python3-venv).
+# Installs; enables and starts nothing. Files already in $(ETCDIR) are kept.
+install:
+	@test "$$(id -u)" -eq 0 || { echo "make install: run as root: sudo make install"; exit 1; }
+	test -x $(PREFIX)/bin/python || $(PYTHON) -m venv $(PREFIX)
+	$(PREFIX)/bin/python -m pip install --quiet --upgrade pip
+	$(PREFIX)/bin/python -m pip install --quiet '$(CURDIR)$(if $(EXTRAS),[$(EXTRAS)])'
+	install -D -m 0644 docs/deployment.md $(PREFIX)/share/doc/rasmc-offboard/deployment.md
+	id -u $(SERVICE_USER) >/dev/null 2>&1 || useradd --system --user-group --groups dialout \
+		--home-dir /nonexistent --no-create-home --shell /usr/sbin/nologin $(SERVICE_USER)
+	install -d -m 0750 -o root -g $(SERVICE_USER) $(ETCDIR) $(ETCDIR)/scenarios
+	test -e $(ETCDIR)/config.yaml || install -m 0640 -o root -g $(SERVICE_USER) config/f450.yaml $(ETCDIR)/config.yaml
+	for f in config/scenarios/*.yaml; do test -e $(ETCDIR)/scenarios/$${f##*/} || \
+		install -m 0640 -o root -g $(SERVICE_USER) $$f $(ETCDIR)/scenarios/; done
+	test -e $(ETCDIR)/env || printf '%s\n' \
+		'# Read by rasmc-offboard.service; see $(PREFIX)/share/doc/rasmc-offboard/deployment.md' \
+		'#RASMC_CONNECT=serial:///dev/serial0:921600' \
+		'#RASMC_CONFIG=$(ETCDIR)/config.yaml' \
+		'#RASMC_SCENARIO=$(ETCDIR)/scenarios/hover.yaml' \
+		'#RASMC_ARGS=--controller rasmc' >$(ETCDIR)/env
+	install -m 0644 systemd/rasmc-offboard.service $(UNITDIR)/rasmc-offboard.service
+	systemctl daemon-reload
+	@echo
+	@echo "Installed. Next:"
+	@echo "  sudoedit $(ETCDIR)/env $(ETCDIR)/config.yaml   # the link, the vehicle profile"
+	@echo "  sudo systemctl enable --now rasmc-offboard"
+	@echo "  journalctl -u rasmc-offboard -f"

@@ -4,19 +4,52 @@
   steps of a flight (states and references change every call, as in flight).
 - ``plant_step_us``: one physics step per plant (RK4 at the profile's step), median of batches.
 - ``offline_rtf``: paper_helix with RASMC at 1 kHz physics, simulated seconds per wall second.
+- ``sitl_lockstep_rtf``: paper_helix flown by ``rasmc-offboard sitl`` (bridge subprocess in lockstep,
+  the node over MAVLink, profile paper_tuned): the simulated seconds the bridge advanced (takeoff,
+  scenario, landing; its status JSON) over the wall time of the whole command, bridge start to stop.
+- ``latency_ms``: p50/p99 of the node's telemetry-in to setpoint-out time (``link.latency_ms``) in a
+  realtime SITL flight of paper_helix.
+- ``campaign_1000_wall_s``: ``rasmc-offboard campaign --scenario paper_helix --config paper_tuned
+  --runs 1000 --seed 0`` (RASMC, every core), wall time. ``campaign_1000_vectorised_wall_s``: the same
+  1000 draws of paper plant + RASMC vectorised across runs in NumPy (``campaign_vector.py``), one
+  process. ``--quick`` flies 200 runs each way and leaves both ``null`` (``details`` has the 200-run
+  walls): the vectorised cost is not proportional to the runs, so scaling it up would mislead.
+- ``node_peak_rss_mb``: peak resident memory (``ru_maxrss`` of the child, MiB) of ``rasmc-offboard fly
+  --auto`` run as a subprocess (its ``VmHWM``) through a 60 s realtime flight (a 1 m circle; ``--quick``: 15 s).
+- ``bridge``: ``sim_bridge.bench.bridge_bench()`` (bridge cost per physics step, telemetry jitter,
+  the reference client's lockstep speed).
+
+SITL parts use instances 80-82 (the tests use 1-39; 40-79 would share their ports). ``--skip`` takes any
+of ``SECTIONS``.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import platform
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
+import yaml
+
 from rasmc_offboard.controllers.factory import CONTROLLERS, make_controller
-from rasmc_offboard.profile import load_profile
+from rasmc_offboard.profile import load_profile, resolve_profile_path
 from rasmc_offboard.types import ControlInput, Reference, VehicleState
+
+SECTIONS = ("controller", "plant", "offline", "sitl", "latency", "campaign", "vectorised", "memory", "bridge")
+SITL_PROFILE = "paper_tuned"
+# Instance N binds 14580+N and sends to 14540+N, so N and N+40 share a port: 80-82 stay clear of the
+# tests' 1-39 (and of 41-79, their partners).
+LOCKSTEP_INSTANCE, LATENCY_INSTANCE, MEMORY_INSTANCE = 80, 81, 82
+API_PORT_BASE = 14540
 
 
 def _states(n: int) -> list[tuple[VehicleState, Reference]]:
@@ -81,15 +114,103 @@ def offline_rtf(repeats: int = 3) -> float:
     return scenario.duration_s / statistics.median(walls)
 
 
-def run_benchmarks(quick: bool = False) -> dict[str, Any]:
-    repeats = 2 if quick else 5
-    results: dict[str, Any] = {
-        "machine": {"python": platform.python_version(), "processor": platform.machine()},
-        "controller_step_us": {name: controller_step_us(name, repeats=repeats) for name in _available_controllers()},
-        "plant_step_us": {kind: plant_step_us(kind, repeats=repeats) for kind in ("paper", "f450")},
-        "offline_rtf": offline_rtf(repeats=1 if quick else 3),
-    }
-    return results
+def _sitl(realtime: bool, instance: int, out_dir: Path) -> dict[str, Any]:
+    from rasmc_offboard.sitl import SitlOptions, run_sitl
+
+    result, code = run_sitl(SitlOptions(scenario="paper_helix", config=SITL_PROFILE, instance=instance,
+                                        realtime=realtime, out_dir=out_dir))
+    if code != 0:
+        raise RuntimeError(f"the SITL flight failed: {result['outcome']}")
+    return result
+
+
+def sitl_lockstep(instance: int = LOCKSTEP_INSTANCE) -> dict[str, float]:
+    """Simulated seconds of the whole lockstep ``sitl`` flight over its wall time (module docstring)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        result = _sitl(False, instance, Path(tmp))
+    sim_s, wall_s = result["bridge"]["sim_time_s"], result["wall_s"]
+    return {"rtf": sim_s / wall_s, "sim_s": sim_s, "wall_s": wall_s}
+
+
+def realtime_latency_ms(instance: int = LATENCY_INSTANCE) -> dict[str, float]:
+    """The node's telemetry-to-setpoint latency in a realtime SITL flight of paper_helix."""
+    with tempfile.TemporaryDirectory() as tmp:
+        result = _sitl(True, instance, Path(tmp))
+    latency = result["link"]["latency_ms"]
+    return {"p50": latency["p50"], "p99": latency["p99"], "max": latency["max"],
+            "setpoints": result["link"]["setpoints_sent"]}
+
+
+def campaign_wall_s(runs: int = 1000, workers: int | None = None) -> float:
+    """Wall time of a ``runs``-run RASMC campaign of paper_helix (profile paper_tuned, seed 0)."""
+    from rasmc_offboard.campaign import CampaignSpec, run_campaign
+    from rasmc_offboard.experiment import prepare
+
+    exp = prepare("paper_helix", "paper", SITL_PROFILE)
+    return run_campaign(CampaignSpec(exp.scenario, exp.profile, "paper", 0, ("rasmc",)), runs, workers=workers)[1]
+
+
+def vectorised_campaign_wall_s(runs: int = 1000) -> float:
+    """Wall time of the same draws flown by the NumPy-vectorised paper plant + RASMC (one process)."""
+    from rasmc_offboard.campaign import CampaignSpec
+    from rasmc_offboard.campaign_vector import run_vectorised
+    from rasmc_offboard.experiment import prepare
+
+    exp = prepare("paper_helix", "paper", SITL_PROFILE)
+    started = time.perf_counter()
+    run_vectorised(CampaignSpec(exp.scenario, exp.profile, "paper", 0, ("rasmc",)), range(runs))
+    return time.perf_counter() - started
+
+
+def _circle_scenario(path: Path, duration_s: float) -> Path:
+    """A 1 m circle at 2 m on the paper plant, ``duration_s`` long (paper_helix would climb out of the fence)."""
+    path.write_text(yaml.safe_dump({
+        "name": "bench_circle", "plant": "paper", "duration_s": duration_s,
+        "trajectory": {"kind": "circle", "center_m": [0.0, 0.0, 2.0], "radius_m": 1.0, "omega_rad_s": 0.5},
+        "initial": {"position_m": [1.0, 0.0, 0.0]}}))
+    return path
+
+
+def _vm_hwm_kib(pid: int) -> int | None:
+    """The process's peak resident set (``VmHWM``), kB; ``None`` once it has exited."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    except (FileNotFoundError, ProcessLookupError):
+        pass
+    return None
+
+
+def node_peak_rss(duration_s: float = 60.0, instance: int = MEMORY_INSTANCE) -> dict[str, Any]:
+    """Peak RSS of the node (``rasmc-offboard fly --auto`` as a subprocess) through a realtime flight.
+
+    ``VmHWM`` of the node's own process, sampled every 0.1 s until it exits (it only grows). Not the
+    child's ``ru_maxrss``: Linux carries the parent's high-water mark across fork and exec into it.
+    """
+    from sim_bridge.launcher import BridgeProcess
+
+    with tempfile.TemporaryDirectory() as tmp:
+        scenario = str(_circle_scenario(Path(tmp) / "circle.yaml", duration_s))
+        config = str(resolve_profile_path(SITL_PROFILE))
+        with BridgeProcess(["--instance", str(instance), "--realtime", "--no-gcs", "--scenario", scenario,
+                            "--config", config]), open(Path(tmp) / "node.out", "wb") as out, \
+                open(Path(tmp) / "node.err", "wb") as err:
+            started = time.monotonic()
+            node = subprocess.Popen([sys.executable, "-m", "rasmc_offboard.cli", "fly", "--connect",
+                                     f"udpin://127.0.0.1:{API_PORT_BASE + instance}", "--config", config,
+                                     "--scenario", scenario, "--auto", "--log-dir", str(Path(tmp) / "logs")],
+                                    stdout=out, stderr=err)
+            peak_kib = 0
+            while node.poll() is None:
+                peak_kib = max(peak_kib, _vm_hwm_kib(node.pid) or 0)
+                time.sleep(0.1)
+            wall = time.monotonic() - started
+        if node.returncode != 0:
+            raise RuntimeError(f"the node exited {node.returncode}: {(Path(tmp) / 'node.err').read_text()[-2000:]}")
+        summary = json.loads((Path(tmp) / "node.out").read_text())
+    return {"peak_rss_mb": peak_kib / 1024.0, "flight_s": duration_s, "wall_s": wall,
+            "outcome": summary["outcome"]["reason"], "latency_ms": summary["link"]["latency_ms"]}
 
 
 def _available_controllers() -> list[str]:
@@ -102,3 +223,70 @@ def _available_controllers() -> list[str]:
             continue
         names.append(name)
     return names
+
+
+def run_benchmarks(quick: bool = False, skip: tuple[str, ...] = (),
+                   log: Callable[[str], None] = lambda line: None) -> dict[str, Any]:
+    """Every section not in ``skip`` (``SECTIONS``); a skipped figure is ``None``. ``log`` hears each start."""
+    unknown = sorted(set(skip) - set(SECTIONS))
+    if unknown:
+        from rasmc_offboard.config import InputError
+
+        raise InputError(f"--skip: unknown section(s) {', '.join(unknown)}; expected some of {', '.join(SECTIONS)}")
+    repeats = 2 if quick else 5
+    runs = 200 if quick else 1000
+    details: dict[str, Any] = {}
+    results: dict[str, Any] = {
+        "machine": {"python": platform.python_version(), "processor": platform.machine(), "cpus": os.cpu_count()},
+        "quick": quick, "skipped": list(skip),
+    }
+
+    def section(name: str, key: str, measure: Callable[[], Any]) -> None:
+        if name in skip:
+            results[key] = None
+            return
+        log(f"bench: {name} ...")
+        results[key] = measure()
+
+    section("controller", "controller_step_us",
+            lambda: {name: controller_step_us(name, repeats=repeats) for name in _available_controllers()})
+    section("plant", "plant_step_us",
+            lambda: {kind: plant_step_us(kind, repeats=repeats) for kind in ("paper", "f450")})
+    section("offline", "offline_rtf", lambda: offline_rtf(repeats=1 if quick else 3))
+
+    def lockstep() -> float:
+        details["sitl_lockstep"] = sitl_lockstep()
+        return details["sitl_lockstep"]["rtf"]
+
+    def latency() -> dict[str, float]:
+        details["latency"] = realtime_latency_ms()
+        return {k: details["latency"][k] for k in ("p50", "p99")}
+
+    def campaign() -> float | None:
+        wall = campaign_wall_s(runs)
+        details["campaign"] = {"runs": runs, "wall_s": wall, "workers": os.cpu_count()}
+        return wall if runs == 1000 else None
+
+    def vectorised() -> float | None:
+        wall = vectorised_campaign_wall_s(runs)
+        details["vectorised"] = {"runs": runs, "wall_s": wall, "workers": 1}
+        return wall if runs == 1000 else None
+
+    def memory() -> float:
+        details["memory"] = node_peak_rss(15.0 if quick else 60.0)
+        return details["memory"]["peak_rss_mb"]
+
+    section("sitl", "sitl_lockstep_rtf", lockstep)
+    section("latency", "latency_ms", latency)
+    section("campaign", "campaign_1000_wall_s", campaign)
+    section("vectorised", "campaign_1000_vectorised_wall_s", vectorised)
+    section("memory", "node_peak_rss_mb", memory)
+
+    def bridge() -> dict[str, Any]:
+        from sim_bridge.bench import bridge_bench
+
+        return bridge_bench()
+
+    section("bridge", "bridge", bridge)
+    results["details"] = details
+    return results

@@ -110,9 +110,18 @@ def cmd_fly(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rasmc_offboard.profile import load_profile
     from rasmc_offboard.scenario import load_scenario
 
+    plan = None
+    if args.fault_plan:
+        from rasmc_offboard.fault_plan import load_fault_plan
+
+        if not args.allow_fault_injection:
+            print("rasmc-offboard fly: --fault-plan is refused without --allow-fault-injection", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        plan = load_fault_plan(args.fault_plan)
     opts = FlyOptions(url=args.connect, profile=load_profile(args.config), scenario=load_scenario(args.scenario),
                       controller=args.controller, autopilot=args.autopilot, setpoint=args.setpoint,
-                      log_dir=Path(args.log_dir), auto=args.auto)
+                      log_dir=Path(args.log_dir), auto=args.auto, fault_plan=plan,
+                      allow_fault_injection=args.allow_fault_injection)
     result, code = run_fly(opts)
     print(json.dumps(_clean(result), indent=2))
     return code
@@ -165,10 +174,20 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
+def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from rasmc_offboard.campaign_cli import campaign_command
+
+    out = campaign_command(args, _command_line(argv))
+    print(out.text)
+    _write_json(args.json, _clean(out.data))
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rasmc_offboard.bench import run_benchmarks
 
-    results = run_benchmarks(quick=args.quick)
+    skip = tuple(name.strip() for name in (args.skip or "").split(",") if name.strip())
+    results = run_benchmarks(quick=args.quick, skip=skip, log=lambda line: print(line, file=sys.stderr, flush=True))
     print(json.dumps(results, indent=2))
     _write_json(args.json, _clean(results))
     return 0
@@ -212,6 +231,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="attitude: SET_ATTITUDE_TARGET (autopilot runs the inner loop); actuator: torques")
     p.add_argument("--log-dir", default="logs", help="flight log and .tlog go here")
     p.add_argument("--auto", action="store_true", help="bench/SITL only: arm, take OFFBOARD, fly, land, disarm")
+    p.add_argument("--fault-plan", metavar="FILE", help="timed faults to inject in flight (docs/deployment.md)")
+    p.add_argument("--allow-fault-injection", action="store_true",
+                   help="required with --fault-plan: you mean to break the vehicle on purpose")
     p.set_defaults(func=cmd_fly)
 
     p = sub.add_parser("sitl", help="fly a scenario over MAVLink against the built-in bridge (a subprocess)")
@@ -232,9 +254,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_report)
 
+    p = sub.add_parser("campaign", help="Monte Carlo fault injection: many offline runs, success rate, worst cases")
+    p.add_argument("--scenario", required=True, help="shipped scenario name (e.g. paper_helix) or a YAML path")
+    p.add_argument("--runs", type=int, required=True, metavar="N", help="number of runs")
+    p.add_argument("--seed", type=int, required=True, metavar="S", help="run k draws from default_rng([S, k])")
+    p.add_argument("--workers", type=int, metavar="W", help="processes (default: every core)")
+    p.add_argument("--executor", choices=("local", "dask", "ray"), default="local",
+                   help="local: processes on this machine; dask: a Dask cluster (ray: refused, see the message)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="dask only: an existing scheduler (default: a LocalCluster)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--controller", choices=CONTROLLERS, default="rasmc")
+    which.add_argument("--controllers", nargs="+", choices=CONTROLLERS, help="several controllers, same draws")
+    p.add_argument("--plant", choices=("paper", "f450"), help="plant to fly (default: the scenario's)")
+    p.add_argument("--config", help="vehicle profile name or YAML (default: paper for the paper plant, f450 for f450)")
+    p.add_argument("--only-run", type=int, metavar="K", help="fly run K alone (the same draw as in the campaign)")
+    p.add_argument("--json", metavar="FILE", help="write summary, worst cases and every run here")
+    p.add_argument("--out", metavar="DIR", help="write campaign.md and histograms here (--only-run: the run's figures)")
+    p.set_defaults(func=cmd_campaign)
+
     p = sub.add_parser("bench", help="measure speed (a benchmark, not a test): prints numbers")
     p.add_argument("--json", metavar="FILE", help="also write the numbers here")
-    p.add_argument("--quick", action="store_true", help="fewer repetitions (noisier numbers)")
+    p.add_argument("--quick", action="store_true",
+                   help="shorter: fewer repeats, 200-run campaigns (1000-run figures null), a 15 s memory flight")
+    p.add_argument("--skip", metavar="A,B", help="sections to leave out: controller, plant, offline, sitl, latency, "
+                                                 "campaign, vectorised, memory, bridge")
     p.set_defaults(func=cmd_bench)
     return parser
 

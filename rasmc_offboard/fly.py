@@ -10,13 +10,15 @@ from __future__ import annotations
 import asyncio
 import itertools
 import statistics
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from rasmc_offboard.flight_log import FlightLog
 from rasmc_offboard.link import MavlinkLink
-from rasmc_offboard.node import FlyOptions, NodeError, OffboardNode
+from rasmc_offboard.node import FlyOptions, NodeError, NodeRefusal, OffboardNode
+from rasmc_offboard.sd_notify import SystemdNotifier
 
 
 def _percentiles_ms(values: list[float]) -> dict[str, float | None]:
@@ -58,13 +60,14 @@ def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
         "failsafe": {k: node.failsafe.get(k) for k in ("triggered", "reason", "t_s", "detection_latency_s")},
         "pilot_override": {"detected": node.override_detected, "t_s": node.override_t_s},
         "hover_thrust": {"final": node.hover.hover, "updates": node.hover.updates},
+        "fault_plan": [r.__dict__ for r in node.faults.records] if node.faults is not None else None,
         "logs": {"flight_log": str(flight_log), "tlog": str(tlog)},
         "mean_latency_ms": statistics.fmean(stats.latency_s) * 1000.0 if stats.latency_s else None,
     }
 
 
 async def fly(opts: FlyOptions) -> tuple[dict[str, Any], int]:
-    """Fly once; returns the summary and the exit code (0 flown or safely handed back, 1 failed)."""
+    """Fly once; returns the summary and the exit code (0 flown or safely handed back, 1 failed, 2 refused)."""
     flight_log, tlog = log_paths(Path(opts.log_dir), opts.scenario.name)
     node_cfg = opts.profile.node
     header = {"scenario": opts.scenario.name, "controller": opts.controller, "profile": opts.profile.name,
@@ -76,18 +79,25 @@ async def fly(opts: FlyOptions) -> tuple[dict[str, Any], int]:
                                   source_component=node_cfg.source_component, target_system=node_cfg.target_system,
                                   target_component=node_cfg.target_component,
                                   signing_key_file=node_cfg.signing_key_file, tlog_path=str(tlog))
-    node = OffboardNode(opts, link, log)
+    notifier = SystemdNotifier.from_environment()
+    node = OffboardNode(opts, link, log, notifier)
     code = 0
     try:
         await node.run()
+    except NodeRefusal as exc:
+        log.event("refused", None, error=str(exc))
+        print(f"rasmc-offboard fly: {exc}", file=sys.stderr)
+        code = 2
     except NodeError as exc:
         log.event("error", None, error=str(exc))
+        print(f"rasmc-offboard fly: {exc}", file=sys.stderr)
         code = 1
     finally:
         await link.close()
         result = summary(node, flight_log, tlog)
         log.event("summary", None, **result)
         log.close()
+        notifier.close()
     return result, code
 
 

@@ -40,12 +40,23 @@ from pymavlink.dialects.v20 import common as mavlink
 from rasmc_offboard import modes
 from rasmc_offboard.autopilot_client import MAV_RESULT_ACCEPTED, MAV_RESULT_NAMES, AutopilotClient, CommandError
 from rasmc_offboard.controllers.factory import make_controller
+from rasmc_offboard.fault_plan import (
+    Abort,
+    ClearFailure,
+    Derate,
+    EndDerate,
+    FaultPlan,
+    FaultPlanRunner,
+    InjectFailure,
+    check_plan_allowed,
+)
 from rasmc_offboard.flight_log import FlightLog
 from rasmc_offboard.hover_thrust import HoverThrustEstimator
 from rasmc_offboard.link import LinkClosed
 from rasmc_offboard.profile import Profile
 from rasmc_offboard.safety import TelemetryWatchdog, TrackingGuard, all_finite, geofence_breach
 from rasmc_offboard.scenario import Scenario
+from rasmc_offboard.sd_notify import SystemdNotifier
 from rasmc_offboard.setpoints import Setpoint, encode
 from rasmc_offboard.telemetry import TelemetryFilter
 from rasmc_offboard.trajectories import make_trajectory
@@ -78,6 +89,8 @@ class FlyOptions:
     setpoint: str = "attitude"
     log_dir: Path = Path("logs")
     auto: bool = False
+    fault_plan: FaultPlan | None = None
+    allow_fault_injection: bool = False
 
 
 @dataclass
@@ -97,14 +110,21 @@ class Outcome:
 
 
 class NodeError(RuntimeError):
-    """The flight could not go ahead (no vehicle, refused command, unusable configuration)."""
+    """The flight could not go ahead (no vehicle, refused command)."""
+
+
+class NodeRefusal(NodeError):  # noqa: N818 - a refusal, not an error of the node
+    """The flight must not go ahead as configured (exit 2: bad input, not worth a restart)."""
 
 
 class OffboardNode:
-    def __init__(self, opts: FlyOptions, link: Any, log: FlightLog) -> None:
+    def __init__(self, opts: FlyOptions, link: Any, log: FlightLog, notifier: SystemdNotifier | None = None) -> None:
         self.opts = opts
         self.link = link
         self.log = log
+        self.notifier = notifier or SystemdNotifier(None)
+        self.faults = FaultPlanRunner(opts.fault_plan) if opts.fault_plan is not None else None
+        self.derate = 1.0  # fault plan: loss of effectiveness emulated on our own commands
         prof = opts.profile
         self.client = AutopilotClient(link, opts.autopilot, prof.node.target_system, prof.node.target_component)
         self.target = (prof.node.target_system, prof.node.target_component)
@@ -151,6 +171,8 @@ class OffboardNode:
     def _finish(self, reason: str, detail: str = "") -> None:
         if self.finished.is_set():
             return
+        if self.faults is not None:
+            self._fault_actions(self.faults.stop(self._scenario_time() or 0.0, f"flight ended: {reason}"))
         self.outcome = Outcome(reason, detail, self._scenario_time())
         self.log.event("finish", self._scenario_time(), reason=reason, detail=detail)
         self.finished.set()
@@ -225,6 +247,7 @@ class OffboardNode:
     # --- ticks ------------------------------------------------------------------------------
 
     def _on_tick(self, msg: Any, received: float) -> None:
+        self.notifier.watchdog()  # fed from the control loop itself: a stalled loop stops the pings
         ok = self.telemetry.attitude_msg(msg.time_boot_ms, msg.roll, msg.pitch, msg.yaw, msg.rollspeed,
                                          msg.pitchspeed, msg.yawspeed)
         if ok:
@@ -318,10 +341,11 @@ class OffboardNode:
         if self.opts.setpoint == "actuator":
             torques = self.ctrl.attitude.update(tau, state, target)
         thrust = self.hover.normalised(target.thrust_n, prof.vehicle.mass_kg)
-        self.last_thrust_norm = thrust
+        self.last_thrust_norm = thrust  # the estimators see the command as meant, derated or not
         tmax = prof.limits.torque_max_nm
-        sp = Setpoint(self.opts.setpoint, thrust, target.roll, target.pitch, target.yaw,
-                      (torques.roll / tmax[0], torques.pitch / tmax[1], torques.yaw / tmax[2]))
+        k = self.derate
+        sp = Setpoint(self.opts.setpoint, thrust * k, target.roll, target.pitch, target.yaw,
+                      (k * torques.roll / tmax[0], k * torques.pitch / tmax[1], k * torques.yaw / tmax[2]))
         self._log_step(tau, state, ref, target, torques, thrust)
         return sp
 
@@ -338,11 +362,33 @@ class OffboardNode:
         safety = self.opts.profile.safety
         init = self.opts.scenario.initial.position_m
         start = (init[0] + self.origin[0], init[1] + self.origin[1], init[2] + self.origin[2])
-        reason = geofence_breach(safety.geofence, state, start)
+        fence = geofence_breach(safety.geofence, state, start)
         error = math.dist((state.x, state.y, state.z), (ref.x, ref.y, ref.z))
-        reason = reason or self.guard.update(tau, error)
+        if self.faults is not None:
+            in_offboard = self.client.status.mode == modes.offboard_mode(self.opts.autopilot)
+            self._fault_actions(self.faults.step(tau, state.z, in_offboard, fence is None, error))
+        reason = fence or self.guard.update(tau, error)
         if reason:
             self.trigger_failsafe(reason, hand_back="hold")
+
+    def _fault_actions(self, actions: list[Any]) -> None:
+        """Carry out what the fault plan decided (in the tick, before its setpoint), and log it."""
+        assert self.faults is not None
+        for action in actions:
+            if isinstance(action, InjectFailure | ClearFailure):
+                ack = self.client.begin_command(mavlink.MAV_CMD_INJECT_FAILURE, float(action.unit),
+                                                float(action.type), float(action.instance))
+                ack.add_done_callback(lambda f, a=action: self.log.event(
+                    "fault_ack", self._scenario_time(), command=type(a).__name__, instance=a.instance, type=a.type,
+                    result=MAV_RESULT_NAMES.get(f.result(), f.result()) if not f.cancelled() else "cancelled"))
+            elif isinstance(action, Derate):
+                self.derate = action.factor
+            elif isinstance(action, EndDerate):
+                self.derate = 1.0
+            elif isinstance(action, Abort):
+                self.trigger_failsafe(f"fault plan aborted: {action.reason}", hand_back="hold")
+        for record in self.faults.pop_records():
+            self.log.event("fault_plan", record.t_s, **record.fields())
 
     def _send(self, sp: Setpoint, time_boot_ms: int, received: float) -> None:
         if not all_finite(*sp.values()):
@@ -365,7 +411,7 @@ class OffboardNode:
             "ref": [ref.x, ref.y, ref.z, ref.vx, ref.vy, ref.vz, ref.psi],
             "cmd": [target.roll, target.pitch, target.yaw], "thrust_n": target.thrust_n, "thrust_norm": thrust_norm,
             "torques": [torques.roll, torques.pitch, torques.yaw], "estimates": self.ctrl.estimates(),
-            "hover_thrust": self.hover.hover,
+            "hover_thrust": self.hover.hover, "derate": self.derate,
             "link": {"telemetry": self.stats.telemetry_received, "setpoints": self.stats.setpoints_sent,
                      "rejected_frames": self.link.stats.rejected_frames},
         })
@@ -396,6 +442,8 @@ class OffboardNode:
         """The wall-clock side of safety: a silent link has no timestamps of its own."""
         while True:
             await asyncio.sleep(0.02)
+            if self.phase == Phase.CONNECTING:
+                self.notifier.watchdog()  # no ticks yet; this still runs on the control loop
             if self.streaming and self.phase == Phase.IN_CONTROL:
                 now = time.monotonic()
                 reason = self.watchdog.expired(now)
@@ -426,9 +474,16 @@ class OffboardNode:
         elif self.opts.setpoint == "attitude":
             options = await self.client.read_param("GUID_OPTIONS")
             if options is None or not int(options) & 8:
-                raise NodeError("ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate unless GUID_OPTIONS "
+                raise NodeRefusal("ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate unless GUID_OPTIONS "
                                 "bit 3 (value 8) is set; set GUID_OPTIONS to include 8 (then reboot) or use "
                                 "--setpoint actuator")
+        if self.opts.fault_plan is not None:
+            enabled = await self.client.read_param("SYS_FAILURE_EN") if self.opts.autopilot == "px4" else None
+            refusal = check_plan_allowed(self.opts.allow_fault_injection, enabled, self.opts.fault_plan)
+            self.log.event("fault_plan_check", None, allowed=refusal is None, reason=refusal, sys_failure_en=enabled,
+                           events=len(self.opts.fault_plan.events))
+            if refusal:
+                raise NodeRefusal(f"fault plan refused: {refusal}")
         for message_id, rate in ((mavlink.MAVLINK_MSG_ID_ATTITUDE, self.control_hz),
                                  (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, prof.loops.position_hz),
                                  (mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 5.0),
@@ -496,17 +551,23 @@ class OffboardNode:
             await self.connect()
             self._set_phase(Phase.WAITING_HEALTHY)
             await self.setup()
+            self.notifier.ready(f"link up on {self.opts.url}, lockstep={self.lockstep}")
             await self._until_finished(self.preflight_timeout())
             await self.finished.wait()
+            self.notifier.stopping(f"handing back: {self.outcome.reason}")
             if self.outcome.reason == "error":
                 raise NodeError(self.outcome.detail)
             await self.hand_back()
+        except NodeRefusal as exc:
+            self._finish("refused", str(exc))
+            raise
         except (NodeError, CommandError) as exc:
             self._finish("error", str(exc))
             if self.t0_ms is not None:
                 await self.hand_back()
             raise NodeError(str(exc)) from exc
         finally:
+            self.notifier.stopping(f"stopping: {self.outcome.reason}")
             self._stop_streaming(self.outcome.reason)
             self._set_phase(Phase.DONE, self.outcome.reason)
             for sig in (signal.SIGTERM, signal.SIGINT):

@@ -17,9 +17,11 @@ from rasmc_offboard.flight_record import FlightRecord
 from rasmc_offboard.profile import Profile
 from rasmc_offboard.scenario import Scenario
 from rasmc_offboard.trajectories import make_trajectory
+from rasmc_offboard.types import VehicleState
 from sim_bridge.plant import make_plant
 
 Progress = Callable[[float], None]
+Sensor = Callable[[VehicleState], VehicleState]
 
 
 @dataclass
@@ -34,8 +36,14 @@ def steps_per(rate_hz: float, dt_s: float) -> int:
 
 
 def run_offline(scenario: Scenario, profile: Profile, controller: str, plant_kind: str | None = None,
-                progress: Progress | None = None) -> OfflineResult:
-    """Fly ``scenario`` with ``controller`` on ``plant_kind`` (default: the scenario's plant)."""
+                progress: Progress | None = None, *, sensor: Sensor | None = None,
+                estimates: bool = True) -> OfflineResult:
+    """Fly ``scenario`` with ``controller`` on ``plant_kind`` (default: the scenario's plant).
+
+    Optional, for campaigns: ``sensor`` maps each measured state to what the controller sees
+    (e.g. a delay line for latency); ``estimates=False`` records no per-step adaptive estimates
+    (a campaign needs only the errors, and recording them is a quarter of a run's cost).
+    """
     plant_name = plant_kind or scenario.plant
     plant = make_plant(plant_name, profile, scenario)
     plant.reset(scenario.initial.position_m, scenario.initial.yaw_rad)
@@ -52,11 +60,13 @@ def run_offline(scenario: Scenario, profile: Profile, controller: str, plant_kin
     for k in range(total + 1):
         t = plant.t
         state = plant.measured_state()
+        if sensor is not None:
+            state = sensor(state)
         ref = trajectory(t)
         if target is None or k % pos_every == 0:
             target = ctrl.position.update(t, state, ref)
         torques = ctrl.attitude.update(t, state, target)
-        record.append(t, plant.true_state(), ref, target, torques, ctrl.estimates())
+        record.append(t, plant.true_state(), ref, target, torques, ctrl.estimates() if estimates else {})
         if k == total:
             break
         plant.advance(control_input(target, torques), att_steps)
