@@ -97,6 +97,11 @@ def cmd_check_config(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if isinstance(data, dict) and "trajectory" in data:
         config.build(Scenario, data, str(path))
         kind = "scenario"
+    elif isinstance(data, dict) and "events" in data:
+        from rasmc_offboard.fault_plan import FaultPlan
+
+        config.build(FaultPlan, data, str(path))
+        kind = "fault plan"
     else:
         config.build(Profile, profile_data(path), str(path))
         kind = "profile"
@@ -216,7 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="which controllers (default: all four)")
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("check-config", help="validate a profile or scenario YAML (exit 2 and one line per problem)")
+    p = sub.add_parser("check-config",
+                       help="validate a profile, scenario or fault-plan YAML (exit 2 and one line per problem)")
     p.add_argument("file")
     p.set_defaults(func=cmd_check_config)
 

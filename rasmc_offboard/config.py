@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import types
 import typing
 from collections.abc import Callable
@@ -232,3 +233,12 @@ def read_yaml(path: str | Path) -> Any:
 
 def load(cls: type[T], path: str | Path) -> T:
     return build(cls, read_yaml(path), str(path))
+
+
+def shipped_config_dir() -> Path:
+    """Where the shipped profiles and scenarios are: the checkout's ``config/``, or, in an
+    installed (non-editable) package, the copy under ``<prefix>/share/rasmc-offboard/config``."""
+    checkout = Path(__file__).resolve().parent.parent / "config"
+    if (checkout / "paper.yaml").is_file():
+        return checkout
+    return Path(sys.prefix) / "share" / "rasmc-offboard" / "config"

@@ -182,6 +182,7 @@ class Abort:
 
 
 Action = InjectFailure | ClearFailure | Derate | EndDerate | Abort
+What = Literal["fired", "deferred", "skipped", "ended", "abort", "stopped"]
 
 
 @dataclass(frozen=True)
@@ -192,7 +193,7 @@ class Record:
     """
 
     t_s: float
-    what: Literal["fired", "deferred", "skipped", "ended", "abort", "stopped"]
+    what: What
     why: str
     index: int | None = None  # into plan.events
     fault: str | None = None  # the event's kind
@@ -322,6 +323,6 @@ class FaultPlanRunner:
                 return 1.0 - (1.0 - event.effectiveness) * progress
         return None
 
-    def _record(self, t_s: float, what: Any, why: str, i: int | None = None) -> None:
+    def _record(self, t_s: float, what: What, why: str, i: int | None = None) -> None:
         event = self.plan.events[i] if i is not None else None
         self.records.append(Record(t_s, what, why, i, event.kind if event else None, event.motor if event else None))

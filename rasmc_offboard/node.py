@@ -124,6 +124,9 @@ class OffboardNode:
         self.log = log
         self.notifier = notifier or SystemdNotifier(None)
         self.faults = FaultPlanRunner(opts.fault_plan) if opts.fault_plan is not None else None
+        # Injections go out one at a time with retries: a COMMAND_ACK names only the command, and a lost
+        # ClearFailure must not leave a motor off for Hold or the pilot.
+        self.fault_commands: asyncio.Queue[InjectFailure | ClearFailure] = asyncio.Queue()
         self.derate = 1.0  # fault plan: loss of effectiveness emulated on our own commands
         prof = opts.profile
         self.client = AutopilotClient(link, opts.autopilot, prof.node.target_system, prof.node.target_component)
@@ -166,6 +169,7 @@ class OffboardNode:
     def _set_phase(self, phase: Phase, why: str = "") -> None:
         if phase != self.phase:
             self.log.event("phase", self._scenario_time(), from_=self.phase.value, to=phase.value, why=why)
+            self.notifier.status(f"{phase.value}: {why}" if why else phase.value)
             self.phase = phase
 
     def _finish(self, reason: str, detail: str = "") -> None:
@@ -376,11 +380,7 @@ class OffboardNode:
         assert self.faults is not None
         for action in actions:
             if isinstance(action, InjectFailure | ClearFailure):
-                ack = self.client.begin_command(mavlink.MAV_CMD_INJECT_FAILURE, float(action.unit),
-                                                float(action.type), float(action.instance))
-                ack.add_done_callback(lambda f, a=action: self.log.event(
-                    "fault_ack", self._scenario_time(), command=type(a).__name__, instance=a.instance, type=a.type,
-                    result=MAV_RESULT_NAMES.get(f.result(), f.result()) if not f.cancelled() else "cancelled"))
+                self.fault_commands.put_nowait(action)
             elif isinstance(action, Derate):
                 self.derate = action.factor
             elif isinstance(action, EndDerate):
@@ -438,12 +438,26 @@ class OffboardNode:
         self._stop_streaming(reason)
         self._finish("failsafe", reason)
 
+    async def fault_command_loop(self) -> None:
+        """MAV_CMD_INJECT_FAILURE one at a time, retried; a refused injection stops the plan."""
+        while True:
+            action = await self.fault_commands.get()
+            try:
+                result: int | None = await self.client.command(mavlink.MAV_CMD_INJECT_FAILURE, float(action.unit),
+                                                               float(action.type), float(action.instance))
+                answer = MAV_RESULT_NAMES.get(result, str(result))
+            except CommandError as exc:
+                result, answer = None, str(exc)
+            self.log.event("fault_ack", self._scenario_time(), command=type(action).__name__, unit=action.unit,
+                           type=action.type, instance=action.instance, result=answer)
+            if result != MAV_RESULT_ACCEPTED and isinstance(action, InjectFailure) and self.faults is not None:
+                self._fault_actions(self.faults.stop(self._scenario_time() or 0.0, f"injection {answer}"))
+            self.fault_commands.task_done()
+
     async def watchdog_loop(self) -> None:
         """The wall-clock side of safety: a silent link has no timestamps of its own."""
         while True:
             await asyncio.sleep(0.02)
-            if self.phase == Phase.CONNECTING:
-                self.notifier.watchdog()  # no ticks yet; this still runs on the control loop
             if self.streaming and self.phase == Phase.IN_CONTROL:
                 now = time.monotonic()
                 reason = self.watchdog.expired(now)
@@ -509,6 +523,8 @@ class OffboardNode:
     async def hand_back(self) -> None:
         """After the trajectory, a failsafe or a signal: leave the vehicle in a safe mode."""
         self._set_phase(Phase.HANDING_BACK, self.outcome.reason)
+        with contextlib.suppress(TimeoutError):  # the fault plan's clears are acknowledged before Hold / the pilot
+            await asyncio.wait_for(self.fault_commands.join(), 5.0)
         reason = self.outcome.reason
         if reason == "override":
             await asyncio.sleep(GRACE_AFTER_OVERRIDE_S)  # the pilot has it; we only watch
@@ -543,6 +559,7 @@ class OffboardNode:
     async def run(self) -> Outcome:
         receiver = asyncio.create_task(self.receive_loop())
         watchdog = asyncio.create_task(self.watchdog_loop())
+        fault_commands = asyncio.create_task(self.fault_command_loop())
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
             with contextlib.suppress(NotImplementedError, RuntimeError):
@@ -573,7 +590,7 @@ class OffboardNode:
             for sig in (signal.SIGTERM, signal.SIGINT):
                 with contextlib.suppress(NotImplementedError, RuntimeError):
                     loop.remove_signal_handler(sig)
-            for task in (receiver, watchdog):
+            for task in (receiver, watchdog, fault_commands):
                 task.cancel()
                 with contextlib.suppress(asyncio.CancelledError):
                     await task

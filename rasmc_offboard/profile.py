@@ -130,7 +130,7 @@ class Profile:
         return []
 
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
+CONFIG_DIR = config.shipped_config_dir()
 
 
 def resolve_profile_path(name_or_path: str) -> Path:

@@ -206,7 +206,7 @@ class Scenario:
         return min(starts, default=self.duration_s)
 
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "config" / "scenarios"
+SCENARIO_DIR = config.shipped_config_dir() / "scenarios"
 
 
 def resolve_scenario_path(name_or_path: str) -> Path:
