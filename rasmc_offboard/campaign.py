@@ -527,6 +527,8 @@ def summarise(results: Sequence[dict[str, Any]], controllers: Sequence[str]) -> 
 
 
 def worst(results: Sequence[dict[str, Any]], controller: str, count: int = 5) -> list[dict[str, Any]]:
-    """The ``count`` runs with the largest max error (crashes first; ties by run index)."""
+    """The ``count`` runs with the largest max error: crashes first, each group by the largest error it
+    reached (a crash's error up to the end of the run), ties by run index."""
     runs = [r for r in results if r["controller"] == controller]
-    return sorted(runs, key=lambda r: (-_error(r, r["max_error_m"]), r["run"]))[:count]
+    return sorted(runs, key=lambda r: (not r["crashed"], -(r["max_error_m"] if r["max_error_m"] is not None
+                                                            else math.inf), r["run"]))[:count]
