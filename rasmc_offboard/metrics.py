@@ -24,13 +24,13 @@ SETTLE_FRACTION = 0.02
 SETTLE_FLOOR_M = 0.05
 
 
-def position_error(record: FlightRecord) -> np.ndarray:
-    a = record.arrays()
+def position_error(record: FlightRecord, arrays: dict[str, np.ndarray] | None = None) -> np.ndarray:
+    a = arrays if arrays is not None else record.arrays()
     return np.linalg.norm(a["reference"][:, :3] - a["state"][:, :3], axis=1)
 
 
-def attitude_error(record: FlightRecord) -> np.ndarray:
-    a = record.arrays()
+def attitude_error(record: FlightRecord, arrays: dict[str, np.ndarray] | None = None) -> np.ndarray:
+    a = arrays if arrays is not None else record.arrays()
     diff = a["attitude_cmd"] - a["state"][:, 6:9]
     diff[:, 2] = (diff[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
     return np.abs(diff).max(axis=1)
@@ -76,8 +76,8 @@ def compute_phases(record: FlightRecord, phase_windows: list[tuple[str, float, f
     """``compute`` from the phase windows and the first event's time (all a flight log keeps)."""
     a = record.arrays()
     t = a["t"]
-    e_pos = position_error(record)
-    e_att = attitude_error(record)
+    e_pos = position_error(record, a)
+    e_att = attitude_error(record, a)
     phases = {}
     for name, start_s, end_s in phase_windows:
         m = (t >= start_s) & (t < end_s)
