@@ -129,6 +129,9 @@ class PaperPlant:
         self.perturbations = Perturbations(scenario)
         self._dist, self._faults = self.perturbations.as_arrays()
         self.noise = params.sensor_noise if noise else None
+        n = self.noise  # per-state standard deviations, built once: measured_state runs every control step
+        self._noise_sigma = (np.repeat([n.position_m, n.velocity_mps, n.attitude_rad, n.rate_rad_s], 3)
+                             if n is not None else None)
         self._rng = np.random.default_rng(seed)
         self._p = np.array([params.mass_kg, *params.inertia_kgm2, *params.drag_translational_ns_m,
                             *params.drag_rotational_nms_rad, params.gravity_mps2])
@@ -162,11 +165,9 @@ class PaperPlant:
         return VehicleState(*self._s.tolist())
 
     def measured_state(self) -> VehicleState:
-        if self.noise is None:
+        if self._noise_sigma is None:
             return VehicleState(*self._s.tolist())
-        n = self.noise
-        sigma = np.repeat([n.position_m, n.velocity_mps, n.attitude_rad, n.rate_rad_s], 3)
-        return VehicleState(*(self._s + self._rng.standard_normal(12) * sigma).tolist())
+        return VehicleState(*(self._s + self._rng.standard_normal(12) * self._noise_sigma).tolist())
 
     def applied_input(self) -> ControlInput:
         return ControlInput(*self._applied.tolist())
