@@ -23,6 +23,7 @@ MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_NAMES = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED",
                     5: "IN_PROGRESS", 6: "CANCELLED"}
 LANDED_ON_GROUND = 1
+LANDED_IN_AIR = 2
 # SYS_STATUS sensor bits a flight needs: gyro, accel, mag, GPS (MAV_SYS_STATUS_SENSOR_*)
 REQUIRED_SENSORS = 0x1 | 0x2 | 0x4 | 0x20
 PREARM_CHECK = 0x10000000
@@ -43,6 +44,14 @@ class VehicleStatus:
     prearm_ok: bool = False
     heartbeats: int = 0
     mode_changes: list[tuple[str, str]] = field(default_factory=list)
+    home_altitude_m: float | None = None  # HOME_POSITION altitude, AMSL (PX4's NAV_TAKEOFF param7 is AMSL)
+    flight_sw_version: int | None = None  # AUTOPILOT_VERSION: major << 24 | minor << 16 | patch << 8 | type
+    last_ack: dict[int, int] = field(default_factory=dict)  # command -> the latest MAV_RESULT seen
+
+    @property
+    def version(self) -> tuple[int, int, int] | None:
+        v = self.flight_sw_version
+        return None if v is None else ((v >> 24) & 0xFF, (v >> 16) & 0xFF, (v >> 8) & 0xFF)
 
     @property
     def healthy(self) -> bool:
@@ -51,6 +60,11 @@ class VehicleStatus:
     @property
     def on_ground(self) -> bool:
         return self.landed_state == LANDED_ON_GROUND
+
+    @property
+    def airborne(self) -> bool:
+        """Armed and reported in the air (EXTENDED_SYS_STATE), not taking off or landing."""
+        return self.armed and self.landed_state == LANDED_IN_AIR
 
 
 def decode_param(autopilot: str, value: float, param_type: int) -> float:
@@ -80,6 +94,7 @@ class AutopilotClient:
         if kind == "HEARTBEAT":
             return self._heartbeat(msg)
         if kind == "COMMAND_ACK":
+            self.status.last_ack[msg.command] = msg.result
             future = self._acks.get(msg.command)
             if future is not None and not future.done() and msg.result != 5:  # IN_PROGRESS: keep waiting
                 future.set_result(msg.result)
@@ -95,6 +110,10 @@ class AutopilotClient:
             self.status.prearm_ok = bool(healthy & PREARM_CHECK) or self.autopilot == "ardupilot"
         elif kind == "EXTENDED_SYS_STATE":
             self.status.landed_state = msg.landed_state
+        elif kind == "HOME_POSITION":
+            self.status.home_altitude_m = msg.altitude / 1000.0
+        elif kind == "AUTOPILOT_VERSION":
+            self.status.flight_sw_version = msg.flight_sw_version
         return None
 
     def _heartbeat(self, msg: Any) -> str | None:
@@ -143,6 +162,29 @@ class AutopilotClient:
         result = await self.command(command, *params)
         if result != MAV_RESULT_ACCEPTED:
             raise CommandError(f"{what}: autopilot answered {MAV_RESULT_NAMES.get(result, result)}")
+
+    def request_message(self, message_id: int) -> None:
+        """MAV_CMD_REQUEST_MESSAGE, not awaited: the message itself is the answer (see ``handle``)."""
+        self.send_command(mavlink.MAV_CMD_REQUEST_MESSAGE, float(message_id))
+
+    def set_mode(self, name: str) -> None:
+        """Ask for a mode. Only the HEARTBEAT confirms it: PX4 can ACK ACCEPTED and then refuse."""
+        self.send_command(mavlink.MAV_CMD_DO_SET_MODE, *modes.do_set_mode_params(self.autopilot, name))
+
+    def last_ack_name(self, command: int) -> str:
+        result = self.status.last_ack.get(command)
+        return "none" if result is None else MAV_RESULT_NAMES.get(result, str(result))
+
+    async def set_mode_confirmed(self, name: str, timeout_s: float = 3.0, retry_s: float = 1.0) -> bool:
+        """Ask for ``name`` (again every ``retry_s``) until the HEARTBEAT shows it; False on timeout."""
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout_s
+        while self.status.mode != name and loop.time() < deadline:
+            self.set_mode(name)
+            until = min(deadline, loop.time() + retry_s)
+            while self.status.mode != name and loop.time() < until:
+                await asyncio.sleep(0.01)
+        return self.status.mode == name
 
     async def set_message_interval(self, message_id: int, rate_hz: float) -> int:
         return await self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, float(message_id), 1e6 / rate_hz)

@@ -137,7 +137,8 @@ def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rasmc_offboard.sitl import SitlOptions, run_sitl
 
     opts = SitlOptions(scenario=args.scenario, controller=args.controller, plant=args.plant, config=args.config,
-                       instance=args.instance, realtime=args.realtime, setpoint=args.setpoint,
+                       instance=args.instance, realtime=args.realtime,
+                       setpoint=args.setpoint or ("actuator" if args.autopilot == "px4" else "attitude"),
                        autopilot=args.autopilot, out_dir=Path(args.out or "out/sitl"))
     result, code = run_sitl(opts)
     if result.get("phases"):
@@ -249,7 +250,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="vehicle profile (default: by plant, as for sim)")
     p.add_argument("--instance", type=int, default=0, help="SITL instance N: ports 14540+N / 14580+N")
     p.add_argument("--realtime", action="store_true", help="real time instead of lockstep")
-    p.add_argument("--setpoint", choices=("attitude", "actuator"), default="actuator")
+    p.add_argument("--setpoint", choices=("attitude", "actuator"),
+                   help="default: actuator on px4 (the bridge then announces PX4 1.13, the last to act on "
+                        "torque setpoints), attitude on ardupilot (it has no torque setpoints)")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
     p.add_argument("--json", metavar="FILE")
     p.add_argument("--out", metavar="DIR")

@@ -69,12 +69,17 @@ class LinkClosed(LinkError):  # noqa: N818 (the name in the node interface)
 @dataclass
 class LinkStats:
     """Counters since open. Every received frame is counted once, in exactly one of ``frames_in``,
-    ``foreign_dropped`` and ``rejected_frames`` (a run of garbage bytes counts as one)."""
+    ``foreign_dropped``, ``unknown_messages`` and ``rejected_frames`` (a run of garbage bytes counts as one)."""
 
     frames_in: int = 0  # accepted: from an allowed sender, valid CRC (and signature when signing)
     frames_out: int = 0  # handed to the transport
     rejected_frames: int = 0  # garbage, bad CRC, truncated, unknown message id, missing or bad signature
     foreign_dropped: int = 0  # valid frames from senders the source filter does not accept
+    # Well-framed MAVLink 2 frames from an accepted sender whose id the dialect lacks (PX4 streams
+    # ids 8, 380 and 411 on its onboard link): normal traffic, not garbage; by id in ``unknown_ids``.
+    # With signing on they stay in ``rejected_frames``: their signature is not checked.
+    unknown_messages: int = 0
+    unknown_ids: dict[int, int] = field(default_factory=dict)
     bytes_in: int = 0
     bytes_out: int = 0
     tx_dropped: int = 0  # frames not sent: no peer yet (udpin) or the transport's backlog is full
@@ -188,6 +193,17 @@ class SourceFilter:
     def accepts(self, msg: Any) -> bool:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         return src in self.pairs or (*src, msg.get_type()) in self.extra
+
+
+def _unknown_frame(frame: bytes | bytearray) -> tuple[int, int, int] | None:
+    """(system, component, message id) of a MAVLink 2 frame whose id the dialect lacks, when its
+    length byte matches the frame (pymavlink cannot check its CRC without the id's CRC_EXTRA)."""
+    if len(frame) < 12 or frame[0] != 0xFD:
+        return None
+    signed = 13 if frame[2] & 0x01 else 0
+    if len(frame) != 10 + frame[1] + 2 + signed:
+        return None
+    return frame[5], frame[6], int.from_bytes(frame[7:10], "little")
 
 
 def _signing_now() -> int:
@@ -318,6 +334,7 @@ class MavlinkLink:
             self.mav.signing.sign_outgoing = True
             self.mav.signing.timestamp = _signing_now()
         self._bad_types = (dialect.MAVLink_bad_data, dialect.MAVLink_unknown)
+        self._unknown_type = dialect.MAVLink_unknown
         self._tlog: TlogWriter | None = None
         self._rx: deque[Any] = deque(maxlen=RX_QUEUE)
         self._waiter: asyncio.Future[None] | None = None
@@ -405,6 +422,12 @@ class MavlinkLink:
                 # A frame cut short by the end of its datagram: no later datagram completes it.
                 self.stats.rejected_frames += 1
                 data = self._rescan(b"")
+            elif isinstance(msg, self._unknown_type) and self.mav.signing.secret_key is None \
+                    and (known := _unknown_frame(msg.get_msgbuf())) is not None \
+                    and (known[0], known[1]) in self.source_filter.pairs:
+                self.stats.unknown_messages += 1
+                self.stats.unknown_ids[known[2]] = self.stats.unknown_ids.get(known[2], 0) + 1
+                self._log(msg.get_msgbuf())
             elif isinstance(msg, self._bad_types):
                 self.stats.rejected_frames += 1
                 frame = bytes(msg.get_msgbuf())

@@ -19,9 +19,19 @@ PX4_MODES: dict[str, int] = {
     "ACRO": _px4(5), "OFFBOARD": _px4(6), "STABILIZED": _px4(7),
 }
 
-ARDUPILOT_MODES: dict[str, int] = {
+ARDUPILOT_MODES: dict[str, int] = {  # ArduCopter mode.h, complete (4.7-dev)
     "STABILIZE": 0, "ACRO": 1, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "CIRCLE": 7,
-    "LAND": 9, "POSHOLD": 16, "BRAKE": 17, "GUIDED_NOGPS": 20,
+    "LAND": 9, "DRIFT": 11, "SPORT": 13, "FLIP": 14, "AUTOTUNE": 15, "POSHOLD": 16, "BRAKE": 17, "THROW": 18,
+    "AVOID_ADSB": 19, "GUIDED_NOGPS": 20, "SMART_RTL": 21, "FLOWHOLD": 22, "FOLLOW": 23, "ZIGZAG": 24,
+    "SYSTEMID": 25, "AUTOROTATE": 26, "AUTO_RTL": 27, "TURTLE": 28,
+}
+
+# The modes in which each autopilot flies SET_ATTITUDE_TARGET (measured on real SITL,
+# ../shared/docs/real-sitl.md): PX4 only in OFFBOARD; ArduCopter in every guided mode, so a
+# companion streaming while the pilot holds in GUIDED takes the vehicle over.
+ATTITUDE_SETPOINT_MODES: dict[str, frozenset[str]] = {
+    "px4": frozenset({"OFFBOARD"}),
+    "ardupilot": frozenset({"GUIDED", "GUIDED_NOGPS"}),
 }
 
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
@@ -55,6 +65,16 @@ def do_set_mode_params(autopilot: str, name: str) -> tuple[float, float, float]:
 def offboard_mode(autopilot: str) -> str:
     """The mode in which the autopilot follows our attitude setpoints."""
     return "OFFBOARD" if autopilot == "px4" else "GUIDED_NOGPS"
+
+
+def obeys_attitude_setpoints(autopilot: str, mode: str) -> bool:
+    """Whether the autopilot acts on SET_ATTITUDE_TARGET in ``mode`` (else it ignores the stream)."""
+    return mode in ATTITUDE_SETPOINT_MODES[autopilot]
+
+
+def takeoff_mode(autopilot: str) -> str | None:
+    """The mode to select before NAV_TAKEOFF (ArduCopter takes off only in GUIDED); None: any."""
+    return None if autopilot == "px4" else "GUIDED"
 
 
 def hold_mode(autopilot: str) -> str:

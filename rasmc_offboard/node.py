@@ -3,11 +3,17 @@
 States (each transition logged): ``connecting`` -> ``waiting_healthy`` -> ``proof_of_life``
 -> ``in_control`` -> ``handing_back`` -> ``done``.
 
-Field use (the default): the node never arms or changes mode by itself. It streams
-proof-of-life setpoints, takes over when the pilot switches to OFFBOARD, flies the scenario's
-trajectory relative to where control began, and hands back (Hold) when it ends. With
-``auto`` (bench and SITL) it arms, enters OFFBOARD itself, flies from the ground, lands and
-disarms.
+The node's mode is OFFBOARD (PX4) or GUIDED_NOGPS (ArduPilot). It never sends a setpoint the
+autopilot would obey outside that mode: PX4 ignores SET_ATTITUDE_TARGET outside OFFBOARD, so the
+node streams proof of life there (PX4 wants a fresh stream before it enters OFFBOARD); ArduCopter
+obeys it in GUIDED too, so towards ArduPilot nothing is sent until GUIDED_NOGPS shows. A mode
+counts only when the HEARTBEAT shows it, and control (the trajectory clock) starts then.
+
+Field use (the default): the node never arms or changes mode by itself. It takes over when
+the pilot selects the node's mode on an armed vehicle, flies the scenario's trajectory relative
+to where and how it was pointing when control began, brings the vehicle to rest and hands back
+(Hold). With ``auto`` (bench and SITL; ``mission.py``) it arms, takes off with the autopilot's
+own takeoff to the scenario's start height, enters its mode, flies, lands and disarms.
 
 Timing: one receive loop handles every message. Each ATTITUDE sample is a control tick
 (the bridge's lockstep tick, or the stream requested at the control rate): the tick's
@@ -53,6 +59,7 @@ from rasmc_offboard.fault_plan import (
 from rasmc_offboard.flight_log import FlightLog
 from rasmc_offboard.hover_thrust import HoverThrustEstimator
 from rasmc_offboard.link import LinkClosed
+from rasmc_offboard.mission import Mission, auto_mission
 from rasmc_offboard.profile import Profile
 from rasmc_offboard.safety import TelemetryWatchdog, TrackingGuard, all_finite, geofence_breach
 from rasmc_offboard.scenario import Scenario
@@ -63,9 +70,23 @@ from rasmc_offboard.trajectories import make_trajectory
 from rasmc_offboard.types import AttitudeTarget, BodyTorques, Reference, VehicleState
 
 LOCKSTEP_COMMAND = 31010  # MAV_CMD_USER_1, see docs/lockstep.md
-PROOF_OF_LIFE_S = 1.2  # PX4 wants about 1 s of >= 2 Hz setpoints before OFFBOARD
-OFFBOARD_CONFIRM_S = 1.0
+LOCKSTEP_IDLE = 2.0  # its param1 for "tick answered, no setpoint" (docs/lockstep.md)
+HANDBACK_CONFIRM_S = 3.0  # a hand-back mode must show in the HEARTBEAT within this
 LAND_TIMEOUT_S = 60.0
+DISARM_TIMEOUT_S = 5.0
+HEARTBEAT_PERIOD_S = 1.0
+MAV_TYPE_ONBOARD_CONTROLLER = 18
+MAV_AUTOPILOT_INVALID = 8
+MAV_STATE_ACTIVE = 4
+PX4_ACTUATOR_LAST = (1, 13)  # PX4 acts on SET_ACTUATOR_CONTROL_TARGET up to v1.13 only
+# The end of the scenario: the reference brakes from the trajectory's last velocity with this
+# time constant, and the node hands back once the vehicle is at rest (or after STOP_MAX_S).
+STOP_TIME_CONSTANT_S = 1.0
+STOP_MIN_S = 3.0
+STOP_MAX_S = 10.0
+REST_SPEED_MPS = 0.2
+MISSION_WALL_TIMEOUT_S = 120.0  # takeoff and mode changes in real time, on top of the connect timeout
+ATTITUDE_TC_WARN_S = 0.1  # an attitude response slower than this lags the position loop noticeably
 GRACE_AFTER_OVERRIDE_S = 1.0
 LOCKSTEP_TELEMETRY_TIMEOUT_S = 2.0
 
@@ -107,6 +128,26 @@ class Outcome:
     reason: str = "done"  # done | failsafe | override | signal | error
     detail: str = ""
     t_s: float | None = None  # scenario time of the event
+
+
+def stopping_reference(end: Reference, s: float, time_constant_s: float) -> Reference:
+    """From the trajectory's last point, brake to rest with velocity and acceleration continuous.
+
+    Per axis, critically damped: ``v(s) = (v0 + B s) e^(-s/T)`` with ``B = a0 + v0 / T``, so
+    ``v(0) = v0`` and ``v'(0) = a0`` (no step in acceleration, hence none in the tilt command);
+    ``p`` is its integral from ``p0``. Heading held.
+    """
+    T = time_constant_s
+    decay = math.exp(-s / T)
+
+    def axis(p0: float, v0: float, a0: float) -> tuple[float, float, float]:
+        b = a0 + v0 / T
+        p = p0 + v0 * T * (1.0 - decay) + b * T * T * (1.0 - decay * (1.0 + s / T))
+        return p, (v0 + b * s) * decay, (a0 - b * s / T) * decay
+
+    (x, vx, ax), (y, vy, ay), (z, vz, az) = (axis(end.x, end.vx, end.ax), axis(end.y, end.vy, end.ay),
+                                             axis(end.z, end.vz, end.az))
+    return Reference(x, y, z, vx, vy, vz, ax, ay, az, end.psi)
 
 
 class NodeError(RuntimeError):
@@ -152,9 +193,12 @@ class OffboardNode:
         self.last_setpoint: Setpoint | None = None
         self.last_thrust_norm = 0.0
         self.last_velocity: tuple[int, float] | None = None
-        self.offboard_pending: asyncio.Future[int] | None = None
-        self.arm_pending: asyncio.Future[int] | None = None
-        self.proof_of_life_since_ms: int | None = None
+        self.node_mode = modes.offboard_mode(opts.autopilot)
+        self.mission: Mission | None = None  # --auto: built when the vehicle is healthy
+        self.stream_since_ms: int | None = None  # the setpoint stream has run without a gap since
+        self.ground_z: float | None = None  # local z on the ground before arming (--auto)
+        self.angle_boost = False  # ArduPilot ATC_ANGLE_BOOST: it divides our throttle by cos(tilt) itself
+        self.stop_from: Reference | None = None  # the trajectory's end, once the node brakes to rest
         self.override_detected = False
         self.override_t_s: float | None = None
         self.offboard_requests_after_override = 0
@@ -220,26 +264,31 @@ class OffboardNode:
                 self._on_mode_change(new_mode)
 
     def _on_mode_change(self, new_mode: str) -> None:
-        offboard = modes.offboard_mode(self.opts.autopilot)
+        """Mode changes as the HEARTBEAT shows them: pilot override, and field-mode takeover."""
         previous = self.client.status.mode_changes[-1][0]
-        self.log.event("mode", self._scenario_time(), from_=previous, to=new_mode)
-        if previous == offboard and new_mode != offboard and new_mode != self.requested_mode \
-                and not self.override_detected and self.phase in (Phase.IN_CONTROL, Phase.PROOF_OF_LIFE):
+        self.log.event("mode", self._scenario_time(), from_=previous, to=new_mode, armed=self.client.status.armed)
+        if self.phase == Phase.IN_CONTROL and new_mode != self.node_mode and new_mode != self.requested_mode \
+                and not self.override_detected:
             self.override_detected, self.override_t_s = True, self._scenario_time()
             self.log.event("pilot_override", self._scenario_time(), mode=new_mode)
             self._stop_streaming("pilot override")
             self._finish("override", f"mode changed to {new_mode} without the node asking")
-        elif new_mode == offboard and self.phase == Phase.PROOF_OF_LIFE and not self.opts.auto \
-                and not self.override_detected:
-            self._take_control("the pilot selected OFFBOARD")
+        elif new_mode == self.node_mode and self.phase == Phase.PROOF_OF_LIFE and not self.opts.auto:
+            if self.client.status.armed:
+                self._take_control(f"the pilot selected {new_mode}")
+            else:
+                self.log.event("not_taking_control", self._scenario_time(), mode=new_mode,
+                               why="vehicle disarmed (PX4 returns to the last selected mode on disarm)")
 
     def _take_control(self, why: str) -> None:
         self.t0_ms = None  # set at the next tick, from its own timestamp
         self._set_phase(Phase.IN_CONTROL, why)
 
     def _update_hover_estimate(self, time_boot_ms: int, vz_ned: float) -> None:
+        """Learn only airborne and while the autopilot flies our thrust (not on the ground, not ignored)."""
         previous, self.last_velocity = self.last_velocity, (time_boot_ms, vz_ned)
-        if previous is None or self.phase != Phase.IN_CONTROL:
+        status = self.client.status
+        if previous is None or self.phase != Phase.IN_CONTROL or not status.airborne or status.mode != self.node_mode:
             return
         dt = (time_boot_ms - previous[0]) / 1000.0
         att = self.telemetry.attitude
@@ -261,18 +310,38 @@ class OffboardNode:
             return
         state = self.telemetry.state() if ok else None
         if state is not None and self.phase in (Phase.WAITING_HEALTHY, Phase.PROOF_OF_LIFE):
-            self._preflight(msg.time_boot_ms)
+            self._preflight(msg.time_boot_ms, state)
         if self.phase == Phase.IN_CONTROL and state is not None:
             sp = self._control_step(msg.time_boot_ms, state)
-        elif self.phase == Phase.IN_CONTROL and self.last_setpoint is not None:
-            sp = self.last_setpoint  # a rejected sample: hold the last command for one tick
+        elif self.phase in (Phase.IN_CONTROL, Phase.HANDING_BACK) and self.last_setpoint is not None \
+                and self.client.status.mode == self.node_mode:
+            sp = self.last_setpoint  # a rejected sample, or the hand-back's mode change pending: hold it
         else:
             sp = self._proof_of_life(state)
-        if self.streaming:
+        if not self.streaming:
+            return
+        if self._may_send():
+            if self.stream_since_ms is None:
+                self.stream_since_ms = msg.time_boot_ms
             self._send(sp, msg.time_boot_ms, received)
+        else:
+            self.stream_since_ms = None
+            if self.lockstep:  # the bridge waits for an answer to every tick
+                self.client.send_command(LOCKSTEP_COMMAND, LOCKSTEP_IDLE, float(msg.time_boot_ms))
 
-    def _preflight(self, time_boot_ms: int) -> None:
-        """Healthy -> (auto: arm -> 1.2 s of setpoints -> OFFBOARD), decided on ticks.
+    def _may_send(self) -> bool:
+        """Setpoints go out in the node's own mode, and as proof of life only where they are ignored.
+
+        PX4 needs the proof of life (it enters OFFBOARD only with a fresh stream) and ignores it
+        elsewhere; ArduCopter needs none and obeys it in GUIDED, so it gets nothing outside GUIDED_NOGPS.
+        """
+        mode = self.client.status.mode
+        if mode == self.node_mode:
+            return True
+        return self.opts.autopilot == "px4" and not modes.obeys_attitude_setpoints(self.opts.autopilot, mode)
+
+    def _preflight(self, time_boot_ms: int, state: VehicleState) -> None:
+        """Healthy -> (auto: the mission's steps, see ``mission.py``), decided on ticks.
 
         Driven by the telemetry's own time, not by a coroutine polling the wall clock, so in
         lockstep every command lands on the same tick run after run (the runs repeat exactly).
@@ -283,35 +352,41 @@ class OffboardNode:
                 self._set_phase(Phase.PROOF_OF_LIFE, "vehicle healthy")
             return
         if not self.opts.auto:
-            return  # field: the pilot arms and selects OFFBOARD
-        if self.arm_pending is None:
-            self.arm_pending = self.client.begin_command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
-            return
-        if not self.arm_pending.done():
-            return
-        if self.arm_pending.result() != MAV_RESULT_ACCEPTED:
-            self.error = f"arming refused: {MAV_RESULT_NAMES.get(self.arm_pending.result())}"
+            return  # field: the pilot arms and selects the node's mode
+        if self.mission is None:
+            self.mission = self._build_mission()
+        if not status.armed:
+            self.ground_z = state.z  # where "the ground" is for the takeoff height
+        now_s = time_boot_ms / 1000.0
+        confirmed = self.mission.tick(now_s, self.client)
+        if confirmed is not None:
+            self.log.event("mission_step", None, step=confirmed, mode=status.mode, armed=status.armed,
+                           z=state.z)
+        if self.mission.failure is not None:
+            self.error = self.mission.failure
             self._finish("error", self.error)
-            return
-        if self.proof_of_life_since_ms is None:
-            self.proof_of_life_since_ms = time_boot_ms
-            self.log.event("armed", None)
-        if time_boot_ms - self.proof_of_life_since_ms >= PROOF_OF_LIFE_S * 1000.0 and self.offboard_pending is None:
-            self._request_offboard_now()
+        elif self.mission.finished:
+            self.requested_mode = self.node_mode
+            self._take_control(f"{self.node_mode} confirmed in HEARTBEAT (--auto)")
 
-    def _request_offboard_now(self) -> None:
-        """Ask for OFFBOARD at this tick, before this tick's setpoint, and take control from it."""
-        self.requested_mode = modes.offboard_mode(self.opts.autopilot)
-        self.offboard_pending = self.client.begin_command(
-            mavlink.MAV_CMD_DO_SET_MODE, *modes.do_set_mode_params(self.opts.autopilot, self.requested_mode))
-        self.offboard_pending.add_done_callback(self._offboard_answered)
-        self._take_control("OFFBOARD requested (--auto)")
+    def _build_mission(self) -> Mission:
+        start_height = self.opts.scenario.initial.position_m[2]
 
-    def _offboard_answered(self, future: asyncio.Future[int]) -> None:
-        if not future.cancelled() and future.result() != MAV_RESULT_ACCEPTED:
-            self.error = f"OFFBOARD refused: {MAV_RESULT_NAMES.get(future.result())}"
-            self._stop_streaming(self.error)
-            self._finish("error", self.error)
+        def height() -> float | None:
+            st = self.telemetry.state()
+            return None if st is None or self.ground_z is None else st.z - self.ground_z
+
+        def climb() -> float | None:
+            st = self.telemetry.state()
+            return None if st is None else st.vz
+
+        def streamed() -> float:
+            t = self.telemetry.attitude_time_s
+            return 0.0 if self.stream_since_ms is None or t is None else t - self.stream_since_ms / 1000.0
+
+        mission = auto_mission(self.client, self.opts.autopilot, start_height, height, climb, streamed)
+        self.log.event("mission", None, steps=[step.name for step in mission.steps], start_height_m=start_height)
+        return mission
 
     def _proof_of_life(self, state: VehicleState | None) -> Setpoint:
         """Level at the current heading: idle on the ground, hover thrust in the air."""
@@ -326,14 +401,17 @@ class OffboardNode:
         if self.t0_ms is None:
             self.t0_ms = time_boot_ms
             init = scn.initial.position_m
-            self.origin = (state.x - init[0], state.y - init[1], state.z - init[2])
+            # Field: relative to where control began. --auto: the start height is above the ground the
+            # vehicle took off from (the autopilot's takeoff ends within a few tens of cm of it).
+            oz = self.ground_z if self.opts.auto and self.ground_z is not None else state.z - init[2]
+            self.origin = (state.x - init[0], state.y - init[1], oz)
             self.yaw_offset = state.psi - scn.initial.yaw_rad
             self.ctrl.reset()
             self.last_position_ms = None
             self.log.event("control_start", 0.0, position=[state.x, state.y, state.z], origin=list(self.origin))
         tau = (time_boot_ms - self.t0_ms) / 1000.0
         if tau >= scn.duration_s:
-            self._finish("done", "trajectory complete")
+            self._bring_to_rest(tau - scn.duration_s, state)
         ref = self._reference(tau)
         due = self.last_position_ms is None or time_boot_ms - self.last_position_ms >= self.position_period_ms - 0.5
         if due or self.target_cmd is None:
@@ -346,15 +424,32 @@ class OffboardNode:
             torques = self.ctrl.attitude.update(tau, state, target)
         thrust = self.hover.normalised(target.thrust_n, prof.vehicle.mass_kg)
         self.last_thrust_norm = thrust  # the estimators see the command as meant, derated or not
+        sent = thrust * math.cos(state.phi) * math.cos(state.theta) if self.angle_boost else thrust
         tmax = prof.limits.torque_max_nm
         k = self.derate
-        sp = Setpoint(self.opts.setpoint, thrust * k, target.roll, target.pitch, target.yaw,
+        sp = Setpoint(self.opts.setpoint, sent * k, target.roll, target.pitch, target.yaw,
                       (k * torques.roll / tmax[0], k * torques.pitch / tmax[1], k * torques.yaw / tmax[2]))
         self._log_step(tau, state, ref, target, torques, thrust)
         return sp
 
+    def _bring_to_rest(self, since_end_s: float, state: VehicleState) -> None:
+        """After the trajectory: brake to rest before handing back (PX4's Hold brakes over metres)."""
+        if self.stop_from is None:
+            self.stop_from = self.trajectory(self.opts.scenario.duration_s)
+            self.log.event("stopping", self._scenario_time(),
+                           speed_mps=math.hypot(state.vx, state.vy, state.vz))
+        speed = math.hypot(state.vx, state.vy, state.vz)
+        if self.finished.is_set():
+            return
+        if since_end_s >= STOP_MAX_S or (since_end_s >= STOP_MIN_S and speed < REST_SPEED_MPS):
+            self.log.event("at_rest", self._scenario_time(), speed_mps=speed, at_rest=speed < REST_SPEED_MPS)
+            self._finish("done", "trajectory complete, vehicle at rest" if speed < REST_SPEED_MPS
+                         else f"trajectory complete, still at {speed:.2f} m/s after {STOP_MAX_S:g} s")
+
     def _reference(self, tau: float) -> Reference:
-        ref = self.trajectory(min(tau, self.opts.scenario.duration_s))
+        end = self.opts.scenario.duration_s
+        ref = self.trajectory(tau) if tau < end or self.stop_from is None else \
+            stopping_reference(self.stop_from, tau - end, STOP_TIME_CONSTANT_S)
         ox, oy, oz = self.origin
         ref.x += ox
         ref.y += oy
@@ -407,7 +502,7 @@ class OffboardNode:
     def _log_step(self, tau: float, state: VehicleState, ref: Reference, target: AttitudeTarget,
                   torques: BodyTorques, thrust_norm: float) -> None:
         self.log.step({
-            "t": tau, "state": list(state.as_tuple()),
+            "t": tau, "stopping": self.stop_from is not None, "state": list(state.as_tuple()),
             "ref": [ref.x, ref.y, ref.z, ref.vx, ref.vy, ref.vz, ref.psi],
             "cmd": [target.roll, target.pitch, target.yaw], "thrust_n": target.thrust_n, "thrust_norm": thrust_norm,
             "torques": [torques.roll, torques.pitch, torques.yaw], "estimates": self.ctrl.estimates(),
@@ -479,18 +574,8 @@ class OffboardNode:
     async def setup(self) -> None:
         """Parameters, stream rates, then lockstep (last: simulated time starts when we attach)."""
         prof = self.opts.profile
-        if self.opts.autopilot == "px4":
-            hover = await self.client.read_param("MPC_THR_HOVER")
-            if hover is not None and 0.05 < hover < 0.95:
-                self.hover.hover = hover
-            self.log.event("hover_thrust_seed", None, value=self.hover.hover,
-                           source="MPC_THR_HOVER" if hover is not None else "profile")
-        elif self.opts.setpoint == "attitude":
-            options = await self.client.read_param("GUID_OPTIONS")
-            if options is None or not int(options) & 8:
-                raise NodeRefusal("ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate unless GUID_OPTIONS "
-                                "bit 3 (value 8) is set; set GUID_OPTIONS to include 8 (then reboot) or use "
-                                "--setpoint actuator")
+        await self._check_setpoint_mode()
+        await self._read_autopilot_params()
         if self.opts.fault_plan is not None:
             enabled = await self.client.read_param("SYS_FAILURE_EN") if self.opts.autopilot == "px4" else None
             refusal = check_plan_allowed(self.opts.allow_fault_injection, enabled, self.opts.fault_plan)
@@ -513,15 +598,81 @@ class OffboardNode:
         self.log.event("timing", None, lockstep=self.lockstep, control_hz=self.control_hz)
         self.streaming = True
 
+    async def _check_setpoint_mode(self) -> None:
+        """Refuse a setpoint kind the autopilot ignores, naming one it accepts."""
+        if self.opts.setpoint != "actuator":
+            return
+        if self.opts.autopilot == "ardupilot":
+            raise NodeRefusal("ArduPilot has no handler for SET_ACTUATOR_CONTROL_TARGET (torque setpoints would be "
+                              "ignored); use --setpoint attitude")
+        self.client.request_message(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        for _ in range(150):
+            if self.client.status.version is not None:
+                break
+            await asyncio.sleep(0.01)
+        version = self.client.status.version
+        self.log.event("autopilot_version", None, version=list(version) if version else None)
+        if version is None or version[:2] > PX4_ACTUATOR_LAST:
+            shown = "unknown (no AUTOPILOT_VERSION)" if version is None else ".".join(map(str, version))
+            raise NodeRefusal(f"PX4 {shown} ignores SET_ACTUATOR_CONTROL_TARGET (only PX4 <= 1.13 acts on it, "
+                              "and OFFBOARD is refused with only that stream); use --setpoint attitude")
+
+    async def _read_autopilot_params(self) -> None:
+        """What the autopilot does to our setpoints: hover throttle, angle boost, attitude shaping."""
+        read = self.client.read_param
+        if self.opts.autopilot == "px4":
+            names = ("MPC_THR_HOVER", "MC_ROLL_P", "MC_PITCH_P", "COM_OF_LOSS_T")
+        else:
+            names = ("MOT_THST_HOVER", "ATC_ANGLE_BOOST", "ATC_INPUT_TC", "GUID_OPTIONS", "GUID_TIMEOUT")
+        values = {name: await read(name) for name in names}
+        hover_name = names[0]
+        hover = values[hover_name]
+        if hover is not None and 0.05 < hover < 0.95:
+            self.hover.hover = hover
+        self.log.event("hover_thrust_seed", None, value=self.hover.hover,
+                       source=hover_name if hover is not None and 0.05 < hover < 0.95 else "profile")
+        if self.opts.autopilot == "px4":
+            p = values["MC_ROLL_P"]
+            attitude_tc = 1.0 / p if p else None  # PX4's attitude P loop: first order, tau = 1 / P
+        else:
+            options = values["GUID_OPTIONS"]
+            if options is None or not int(options) & 8:
+                raise NodeRefusal("ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate unless GUID_OPTIONS "
+                                  "bit 3 (value 8) is set; set GUID_OPTIONS to include 8 (then reboot)")
+            self.angle_boost = bool(values["ATC_ANGLE_BOOST"])  # absent means its default: on
+            if values["ATC_ANGLE_BOOST"] is None:
+                self.angle_boost = True
+            attitude_tc = values["ATC_INPUT_TC"]
+        self.log.event("autopilot_params", None, angle_boost_compensated=self.angle_boost,
+                       attitude_time_constant_s=attitude_tc, **values)
+        if attitude_tc is not None and attitude_tc > ATTITUDE_TC_WARN_S:
+            self.log.event("warning", None, what=f"the autopilot shapes attitude targets with a time constant of "
+                           f"{attitude_tc:.2f} s (> {ATTITUDE_TC_WARN_S:g} s): the position loop sees that lag")
+
     async def preflight_timeout(self) -> None:
-        """An ACK that never comes (a lost command) must not leave the node waiting for ever."""
-        await asyncio.sleep(self.opts.profile.node.connect_timeout_s)
-        for name, future in (("arming", self.arm_pending), ("OFFBOARD", self.offboard_pending)):
-            if future is not None and not future.done():
-                self._finish("error", f"{name}: no COMMAND_ACK")
+        """``--auto``: a mission whose ticks stopped (no telemetry) must not leave the node waiting for ever."""
+        if not self.opts.auto:
+            return
+        await asyncio.sleep(self.opts.profile.node.connect_timeout_s + MISSION_WALL_TIMEOUT_S)
+        if self.phase != Phase.IN_CONTROL and not self.finished.is_set():
+            step = self.mission.current if self.mission is not None else "waiting for a healthy vehicle"
+            self._finish("error", f"--auto mission did not complete: {step}")
+
+    async def heartbeat_loop(self) -> None:
+        """1 Hz HEARTBEAT as an onboard controller, so the autopilot and ground stations see the node."""
+        while True:
+            self.link.send(self.link.mav.heartbeat_encode(MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0,
+                                                          MAV_STATE_ACTIVE))
+            await asyncio.sleep(HEARTBEAT_PERIOD_S)
 
     async def hand_back(self) -> None:
-        """After the trajectory, a failsafe or a signal: leave the vehicle in a safe mode."""
+        """After the trajectory, a failsafe or a signal: leave the vehicle in a mode that fits its state.
+
+        Airborne: Hold, or LAND (``--auto`` done, or ``failsafe_action: land``), confirmed by the
+        HEARTBEAT; then (``--auto``) wait for touchdown and the disarm. On the ground and armed
+        (``--auto``): disarm. Disarmed: never LAND (PX4 then refuses to arm until the mode changes);
+        PX4 left in OFFBOARD after a disarm is put in Hold so the next arming does not start there.
+        """
         self._set_phase(Phase.HANDING_BACK, self.outcome.reason)
         with contextlib.suppress(TimeoutError):  # the fault plan's clears are acknowledged before Hold / the pilot
             await asyncio.wait_for(self.fault_commands.join(), 5.0)
@@ -529,37 +680,67 @@ class OffboardNode:
         if reason == "override":
             await asyncio.sleep(GRACE_AFTER_OVERRIDE_S)  # the pilot has it; we only watch
             return
-        if self.phase_was_in_control():
-            action = self.failsafe.get("action") if reason == "failsafe" else None
-            land = (self.opts.auto and reason == "done") or action == "land"
-            mode = modes.land_mode(self.opts.autopilot) if land else modes.hold_mode(self.opts.autopilot)
-            self.requested_mode = mode
-            try:
-                await self.client.command_ok(mavlink.MAV_CMD_DO_SET_MODE,
-                                             *modes.do_set_mode_params(self.opts.autopilot, mode), what=f"mode {mode}")
-                self.log.event("handed_back", self._scenario_time(), mode=mode)
-            except CommandError as exc:
-                self.log.event("hand_back_failed", self._scenario_time(), error=str(exc))
-                return
-            if land and self.opts.auto:
-                await self._land_and_disarm()
+        status = self.client.status
+        if not (self.phase_was_in_control() or (self.opts.auto and status.armed)):
+            return  # never had the vehicle, and did not arm it
+        hold = modes.hold_mode(self.opts.autopilot)
+        if not status.armed:
+            if self.opts.autopilot == "px4" and status.mode == self.node_mode:
+                await self._request_mode(hold)
+            else:
+                self.log.event("handed_back", self._scenario_time(), mode=status.mode, armed=False)
+            return
+        if status.on_ground:
+            if self.opts.auto:
+                await self._disarm()
+            else:
+                await self._request_mode(hold)
+            return
+        action = self.failsafe.get("action") if reason == "failsafe" else None
+        land = (self.opts.auto and reason == "done") or action == "land"
+        if await self._request_mode(modes.land_mode(self.opts.autopilot) if land else hold) and land and self.opts.auto:
+            await self._land_and_disarm()
+
+    async def _request_mode(self, mode: str) -> bool:
+        self.requested_mode = mode
+        confirmed = await self.client.set_mode_confirmed(mode, HANDBACK_CONFIRM_S)
+        if confirmed:
+            self.log.event("handed_back", self._scenario_time(), mode=mode, armed=self.client.status.armed)
+        else:
+            self.log.event("hand_back_failed", self._scenario_time(), mode=mode, shown=self.client.status.mode,
+                           last_ack=self.client.last_ack_name(mavlink.MAV_CMD_DO_SET_MODE))
+        return confirmed
 
     def phase_was_in_control(self) -> bool:
         return self.t0_ms is not None
 
     async def _land_and_disarm(self) -> None:
+        status = self.client.status
         deadline = time.monotonic() + LAND_TIMEOUT_S
-        while not (self.client.status.on_ground or not self.client.status.armed) and time.monotonic() < deadline:
+        while status.armed and not status.on_ground and time.monotonic() < deadline:
             await asyncio.sleep(0.01)
-        if self.client.status.armed:
-            with contextlib.suppress(CommandError):
-                await self.client.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
-        self.log.event("landed", self._scenario_time(), armed=self.client.status.armed)
+        self.log.event("landed", self._scenario_time(), on_ground=status.on_ground, armed=status.armed)
+        if status.on_ground:
+            await self._disarm()
+
+    async def _disarm(self) -> None:
+        """The autopilot's own landed disarm first; then ask, confirmed by the HEARTBEAT."""
+        status = self.client.status
+        deadline = time.monotonic() + DISARM_TIMEOUT_S
+        asked = False
+        while status.armed and time.monotonic() < deadline:
+            if not asked and time.monotonic() > deadline - DISARM_TIMEOUT_S / 2:
+                self.client.send_command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
+                asked = True
+            await asyncio.sleep(0.01)
+        self.log.event("disarmed" if not status.armed else "disarm_failed", self._scenario_time(),
+                       asked=asked, last_ack=self.client.last_ack_name(mavlink.MAV_CMD_COMPONENT_ARM_DISARM))
 
     async def run(self) -> Outcome:
         receiver = asyncio.create_task(self.receive_loop())
         watchdog = asyncio.create_task(self.watchdog_loop())
         fault_commands = asyncio.create_task(self.fault_command_loop())
+        heartbeat = asyncio.create_task(self.heartbeat_loop())
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
             with contextlib.suppress(NotImplementedError, RuntimeError):
@@ -590,7 +771,7 @@ class OffboardNode:
             for sig in (signal.SIGTERM, signal.SIGINT):
                 with contextlib.suppress(NotImplementedError, RuntimeError):
                     loop.remove_signal_handler(sig)
-            for task in (receiver, watchdog, fault_commands):
+            for task in (receiver, watchdog, fault_commands, heartbeat):
                 task.cancel()
                 with contextlib.suppress(asyncio.CancelledError):
                     await task

@@ -17,6 +17,8 @@ def record_from_log(log: LogContents) -> FlightRecord:
     h = log.header
     rec = FlightRecord(h.get("scenario", "?"), h.get("controller", "?"), f"MAVLink ({h.get('autopilot', '?')})")
     for row in log.steps:
+        if row.get("stopping"):
+            continue  # braking to rest after the scenario: not part of what the metrics measure
         rec.t.append(row["t"])
         rec.state.append(tuple(row["state"]))
         rec.reference.append(tuple(row["ref"]))

@@ -48,6 +48,10 @@ def bridge_command(opts: SitlOptions, plant: str, config: Path, status: Path) ->
     return [sys.executable, "-m", "sim_bridge", "--plant", plant,
             "--scenario", str(resolve_scenario_path(opts.scenario)), "--config", str(config),
             "--instance", str(opts.instance), "--autopilot", opts.autopilot,
+            # Torque setpoints need a PX4 that still acts on them: 1.13 was the last.
+            *(["--px4-version", "1.13"] if opts.setpoint == "actuator" else []),
+            # The bench's ArduCopter reads attitude-target thrust as thrust (../shared/tools/real-sitl companion.parm).
+            *(["--param", "GUID_OPTIONS=8"] if opts.autopilot == "ardupilot" else []),
             *(["--realtime"] if opts.realtime else ["--lockstep", "--lockstep-timeout", str(LOCKSTEP_TIMEOUT_S)]),
             "--status-json", str(status)]
 

@@ -7,20 +7,29 @@ behaviour follows PX4 (or ArduPilot Copter with that personality) where a client
 - Arming: refused (TEMPORARILY_REJECTED) after a crash, in flight-only modes, or in OFFBOARD
   without a setpoint stream; disarming in the air needs the force code 21196. Auto-disarm
   ``COM_DISARM_LAND`` after landing, ``COM_DISARM_PRFLT`` if no takeoff follows arming.
-- OFFBOARD (PX4): entered only after setpoints have streamed for ``OFFBOARD_PROOF_S`` at
-  >= 2 Hz; left after ``COM_OF_LOSS_T`` without one, for the mode ``COM_OBL_RC_ACT`` names.
-  GUIDED (ArduPilot): attitude setpoints time out after ``GUID_TIMEOUT`` into level hold.
+- OFFBOARD (PX4): entered only while the last setpoint is younger than ``COM_OF_LOSS_T`` (PX4's
+  ``offboard_control_mode`` freshness check; there is no "one second of stream" rule, whatever
+  older notes say); left after ``COM_OF_LOSS_T`` without one, for the mode ``COM_OBL_RC_ACT``
+  names. A refused mode change is answered ACCEPTED and then TEMPORARILY_REJECTED, as real PX4
+  did. Disarmed, PX4 returns to the mode the user (a DO_SET_MODE, SET_MODE or the RC) last chose.
+  SET_ACTUATOR_CONTROL_TARGET acts only when the bridge announces PX4 <= 1.13 (``--px4-version``);
+  newer PX4 has no handler, and such a stream is no proof of life.
+- GUIDED and GUIDED_NOGPS (ArduPilot): both fly SET_ATTITUDE_TARGET, as ArduCopter does; attitude
+  setpoints time out after ``GUID_TIMEOUT`` into level hold. Throttle is divided by the cosine of
+  the tilt (``ATC_ANGLE_BOOST``). SET_ACTUATOR_CONTROL_TARGET is ignored (no handler).
 - Inner loop: PX4-style attitude P + rate PID (``PidAttitude``) at ``inner_hz``; position
   modes fly ``PidPosition`` (PX4's MPC cascade) at ``position_hz``.
-- Ground: the plant has none, so the vehicle rests on the plane ``z = ground_z`` (the
-  scenario's start height): while it cannot lift off the plant is not advanced, and a
+- Ground: the plant has none, so the vehicle rests on the plane ``z = 0`` below the scenario's
+  start point, and a scenario that starts in the air is reached with a takeoff: while it cannot
+  lift off the plant is not advanced, and a
   touchdown resets it to rest there. A touchdown faster than ``CRASH_SPEED_MPS``, or a tilt
   beyond FD_FAIL_R/P for ``TIP_TIME_S`` (PX4's failure detector), is a crash: motors off.
 - Failure injection (PX4 SYSTEM_MOTOR): OFF, STUCK (held at its last thrust) and WRONG
   (half thrust) act on the motor thrusts through a quad-X mixer; PX4 itself supports OFF and
   makes WRONG a bad ESC report only, which has no physical effect a simulator could show.
 
-Scenario time 0 is the first OFFBOARD (GUIDED) entry: ``origin_s`` is set then, and the
+Scenario time 0 is the first entry into the companion's mode (PX4 OFFBOARD, ArduPilot
+GUIDED_NOGPS, or GUIDED once it flies a setpoint): ``origin_s`` is set then, and the
 plant's perturbations are offset to match however often the ground resets the plant.
 """
 
@@ -43,8 +52,7 @@ from sim_bridge.plant import Plant
 ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
 FORCE_MAGIC = 21196
 
-OFFBOARD_PROOF_S = 1.0  # PX4: setpoints for about a second before OFFBOARD is allowed
-OFFBOARD_MAX_GAP_S = 0.5  # ... at >= 2 Hz
+OFFBOARD_MAX_GAP_S = 0.5  # a gap longer than this starts a new stream (the status JSON's stream age)
 CRASH_SPEED_MPS = 3.0  # touchdown faster than this is a hard impact
 TIP_TIME_S = 0.3  # PX4 FD_FAIL_R_TTRI / FD_FAIL_P_TTRI
 LANDED_SPEED_MPS = 0.3
@@ -84,6 +92,7 @@ class Setpoint:
 class Counters:
     setpoints: int = 0
     setpoints_rejected: int = 0
+    setpoints_ignored: int = 0  # of a kind this autopilot has no handler for
     offboard_requests_after_override: int = 0
     failsafes: int = 0
     crashes: int = 0
@@ -116,8 +125,9 @@ def motor_mixer(kind: str, profile: Profile, full_thrust_n: float) -> Mixer:
 
 class Autopilot:
     def __init__(self, plant: Plant, plant_kind: str, profile: Profile, scenario: Scenario,
-                 personality: Personality, inner_hz: float) -> None:
+                 personality: Personality, inner_hz: float, px4_version: tuple[int, int] = (1, 14)) -> None:
         self.plant = plant
+        self.px4_version = px4_version
         self.profile = profile
         self.scenario = scenario
         self.personality = personality
@@ -135,13 +145,15 @@ class Autopilot:
         self.position_hz = min(profile.loops.position_hz, inner_hz)
         self.position = PidPosition(gains, gravity, self._thrust_limits(), self.position_hz)
         self.torque_max = profile.limits.torque_max_nm
-        self.ground_z = scenario.initial.position_m[2]
-        self.home = (*scenario.initial.position_m, scenario.initial.yaw_rad)
-        plant.reset(scenario.initial.position_m, scenario.initial.yaw_rad)
+        self.ground_z = 0.0
+        x0, y0, _ = scenario.initial.position_m
+        self.home = (x0, y0, self.ground_z, scenario.initial.yaw_rad)
+        plant.reset((x0, y0, self.ground_z), scenario.initial.yaw_rad)
         self.steps = 0
         self._plant_offset_steps = 0  # bridge steps minus plant steps (ground holds and resets)
         self.counters = Counters()
         self.mode: Mode = personality.by_name(personality.initial_mode)
+        self.user_mode: Mode = self.mode  # PX4 returns to it when disarmed
         self.activity = self.mode.behaviour  # ArduPilot flies TAKEOFF while its mode stays GUIDED
         self.armed = False
         self.crashed = False
@@ -155,7 +167,7 @@ class Autopilot:
         self.setpoint: Setpoint | None = None
         self.setpoint_t: float | None = None
         self._stream_start: float | None = None
-        self.hold_ref = Reference(*scenario.initial.position_m, psi=scenario.initial.yaw_rad)
+        self.hold_ref = Reference(x0, y0, self.ground_z, psi=scenario.initial.yaw_rad)
         self._takeoff_alt = 0.0
         self._tip_since: float | None = None
         self.motor_fault: dict[int, str] = {}
@@ -213,20 +225,26 @@ class Autopilot:
             self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
         if mode.behaviour == Behaviour.RETURN:
             self.hold_ref = Reference(self.home[0], self.home[1], max(st.z, self.ground_z + 2.0), psi=st.psi)
-        if mode.behaviour == Behaviour.OFFBOARD and self.origin_s is None:
+        if mode.name == self.personality.companion_mode:
+            self._start_scenario_clock()
+        self._event(f"mode {mode.name} ({why})")
+
+    def _start_scenario_clock(self) -> None:
+        if self.origin_s is None:
             self.origin_s = self.t
             self._sync_origin()
             self._event("scenario time 0 (first offboard entry)")
-        self._event(f"mode {mode.name} ({why})")
 
     # --- commands (MAV_RESULT) -----------------------------------------------------------
 
     def offboard_stream_ok(self) -> bool:
-        """PX4's proof of life: a >= 2 Hz setpoint stream for about a second, still running."""
-        if self.setpoint_t is None or self._stream_start is None:
-            return False
-        now = self.t
-        return now - self.setpoint_t <= OFFBOARD_MAX_GAP_S and now - self._stream_start >= OFFBOARD_PROOF_S - 1e-9
+        """PX4's proof of life: the last setpoint is younger than ``COM_OF_LOSS_T``."""
+        return self.setpoint_t is not None and self.t - self.setpoint_t <= self.params["COM_OF_LOSS_T"]
+
+    @property
+    def acts_on_actuator_setpoints(self) -> bool:
+        """PX4 up to 1.13 had a SET_ACTUATOR_CONTROL_TARGET handler; newer PX4 and ArduPilot have none."""
+        return self.personality.is_px4 and self.px4_version <= (1, 13)
 
     def set_mode(self, mode: Mode) -> int:
         if mode.behaviour == Behaviour.OFFBOARD:
@@ -238,6 +256,7 @@ class Autopilot:
             return TEMPORARILY_REJECTED
         if self.crashed and mode.behaviour != Behaviour.MANUAL:
             return TEMPORARILY_REJECTED
+        self.user_mode = mode
         self._enter(mode, "commanded")
         if mode.behaviour == Behaviour.TAKEOFF:
             self._start_takeoff(self.params["MIS_TAKEOFF_ALT"] if self.personality.is_px4 else 2.5)
@@ -271,6 +290,8 @@ class Autopilot:
             return TEMPORARILY_REJECTED
         self.armed = False
         self._event(f"disarmed ({why})")
+        if self.personality.is_px4 and self.user_mode.name != self.mode.name:
+            self._enter(self.user_mode, "disarmed: the user's mode")
         return ACCEPTED
 
     def takeoff(self, altitude_m: float | None) -> int:
@@ -280,7 +301,8 @@ class Autopilot:
         default = self.params["MIS_TAKEOFF_ALT"] if self.personality.is_px4 else 2.5
         alt = default if altitude_m is None or not math.isfinite(altitude_m) or altitude_m < 0.5 else altitude_m
         if self.personality.is_px4:
-            self._enter(self.personality.by_name("AUTO.TAKEOFF"), "takeoff")
+            self.user_mode = self.personality.by_name("AUTO.TAKEOFF")  # a command is the user's choice
+            self._enter(self.user_mode, "takeoff")
         elif self.mode.behaviour != Behaviour.OFFBOARD:
             return TEMPORARILY_REJECTED  # ArduPilot takes off only in GUIDED
         else:
@@ -297,7 +319,8 @@ class Autopilot:
     def land(self) -> int:
         if self.crashed:
             return TEMPORARILY_REJECTED
-        self._enter(self.personality.by_name(self.personality.land_mode), "land")
+        self.user_mode = self.personality.by_name(self.personality.land_mode)  # a command is the user's choice
+        self._enter(self.user_mode, "land")
         return ACCEPTED
 
     def inject_failure(self, unit: int, kind: int, instance: int) -> int:
@@ -360,7 +383,8 @@ class Autopilot:
             name = ps.mode if self.personality.is_px4 else {"POSCTL": "LOITER", "ALTCTL": "ALT_HOLD",
                                                              "AUTO.LOITER": "LOITER", "AUTO.LAND": "LAND"}.get(
                                                                  ps.mode, "STABILIZE")
-            self._enter(self.personality.by_name(name), "pilot RC switch")
+            self.user_mode = self.personality.by_name(name)
+            self._enter(self.user_mode, "pilot RC switch")
 
     def _failsafes(self) -> None:
         now = self.t
@@ -432,6 +456,7 @@ class Autopilot:
         if b == Behaviour.OFFBOARD:
             if sp is not None and self._offboard_fresh():
                 self._stale_hold = False
+                self._start_scenario_clock()  # ArduPilot GUIDED: from the first setpoint it flies
                 return self._fly_setpoint(t, st, sp)
             if sp is not None and not self._stale_hold:  # ArduPilot: level out and hold where it is
                 self._stale_hold = True
@@ -479,6 +504,8 @@ class Autopilot:
         self.hold_ref = Reference(ref.x, ref.y, z, vz=vz, psi=ref.psi)
         if abs(st.z - self._takeoff_alt) < TAKEOFF_DONE_M:
             if self.personality.is_px4:
+                if self.user_mode.behaviour == Behaviour.TAKEOFF:
+                    self.user_mode = self.personality.by_name("AUTO.LOITER")
                 self._enter(self.personality.by_name("AUTO.LOITER"), "takeoff complete")
             else:
                 self.activity = Behaviour.OFFBOARD
@@ -496,8 +523,10 @@ class Autopilot:
     def _fly_setpoint(self, t: float, st: VehicleState, sp: Setpoint) -> ControlInput:
         full = self.full_thrust_n
         if sp.kind == "attitude":
-            return self._fly_attitude(t, st, AttitudeTarget(clamp(sp.thrust, 0.0, 1.0) * full, sp.roll, sp.pitch,
-                                                            sp.yaw))
+            thrust = clamp(sp.thrust, 0.0, 1.0) * full
+            if not self.personality.is_px4 and self.params["ATC_ANGLE_BOOST"]:
+                thrust = min(full, thrust / max(math.cos(st.phi) * math.cos(st.theta), 0.1))
+            return self._fly_attitude(t, st, AttitudeTarget(thrust, sp.roll, sp.pitch, sp.yaw))
         if sp.kind == "climb":
             return self._fly_attitude(t, st, AttitudeTarget(self._climb_thrust(st, sp), sp.roll, sp.pitch, sp.yaw))
         if sp.kind == "rates":

@@ -21,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from rasmc_offboard.config import InputError
 from rasmc_offboard.profile import load_profile
 from rasmc_offboard.scenario import Initial, Scenario, Trajectory, load_scenario
 from sim_bridge.autopilot import Autopilot
@@ -29,6 +30,7 @@ from sim_bridge.handlers import Handlers
 from sim_bridge.link_faults import LinkFaults
 from sim_bridge.lockstep import DEFAULT_TIMEOUT_S, TICK_MSG_IDS, Lockstep
 from sim_bridge.modes import PERSONALITIES
+from sim_bridge.params import ParamError
 from sim_bridge.plant import make_plant
 from sim_bridge.telemetry import GCS_RATES, ONBOARD_RATES, Streams, Telemetry
 
@@ -49,6 +51,8 @@ class BridgeOptions:
     lockstep_timeout_s: float = DEFAULT_TIMEOUT_S
     status_json: Path | None = None
     gcs: bool = True
+    px4_version: tuple[int, int] = (1, 14)  # what AUTOPILOT_VERSION says; <= 1.13 acts on actuator setpoints
+    params: tuple[tuple[str, float], ...] = ()  # boot values, like a SITL .parm file
 
 
 def empty_scenario() -> Scenario:
@@ -76,7 +80,13 @@ class Bridge:
         self.dt = dt = plant.dt
         self.inner_steps = max(1, int(1.0 / (INNER_HZ_MIN * dt) + 1e-9))
         self.ap = Autopilot(plant, opts.plant, profile, scenario, PERSONALITIES[opts.autopilot],
-                            1.0 / (self.inner_steps * dt))
+                            1.0 / (self.inner_steps * dt), opts.px4_version)
+        for name, value in opts.params:
+            try:
+                self.ap.params.set(name, value)
+            except ParamError as exc:
+                raise InputError(f"--param {name}={value:g}: {exc}") from None
+            self.ap.param_changed(name)
         self.telemetry = Telemetry(self.ap)
         self.endpoints: list[Endpoint] = []
         try:

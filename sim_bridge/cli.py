@@ -55,8 +55,30 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--lockstep-timeout", type=_positive, default=DEFAULT_TIMEOUT_S, metavar="S",
                    help=f"wall seconds to wait for a lockstep answer (default {DEFAULT_TIMEOUT_S})")
     p.add_argument("--no-gcs", action="store_true", help="no GCS link (port 14550)")
+    p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
+                   help="a parameter's value at boot (repeatable), as in a SITL .parm file")
+    p.add_argument("--px4-version", type=_version, default=(1, 14), metavar="MAJOR.MINOR",
+                   help="PX4 version to announce (default 1.14); 1.13 and older act on SET_ACTUATOR_CONTROL_TARGET")
     p.add_argument("--status-json", type=Path, metavar="FILE", help="write counters and vehicle state here")
     return p
+
+
+def _param(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    try:
+        if not sep or not name:
+            raise ValueError
+        return name.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=VALUE, e.g. GUID_OPTIONS=8") from None
+
+
+def _version(text: str) -> tuple[int, int]:
+    try:
+        major, minor = (int(part) for part in text.split("."))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected MAJOR.MINOR, e.g. 1.13") from None
+    return major, minor
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     opts = BridgeOptions(plant=args.plant, scenario=args.scenario, config=args.config, instance=args.instance,
                          autopilot=args.autopilot, time_mode=time_mode, speed=args.speed or 1.0,
                          lockstep_timeout_s=args.lockstep_timeout, status_json=args.status_json,
-                         gcs=not args.no_gcs)
+                         gcs=not args.no_gcs, px4_version=args.px4_version, params=tuple(args.param))
     try:
         bridge = Bridge(opts)
     except (ConfigError, InputError, OSError) as exc:

@@ -20,7 +20,7 @@ from rasmc_offboard.types import Reference
 from sim_bridge import autopilot as ap_mod
 from sim_bridge.autopilot import Autopilot, Setpoint
 from sim_bridge.endpoint import Endpoint
-from sim_bridge.lockstep import USER_1, Lockstep
+from sim_bridge.lockstep import LOCKSTEP_IDLE, USER_1, Lockstep
 from sim_bridge.params import ParamError
 from sim_bridge.telemetry import HOME_ALT_M, Streams, Telemetry
 
@@ -112,6 +112,10 @@ class Handlers:
                 result = DENIED
         if result != ACCEPTED:
             self.counters.commands_rejected += 1
+        if m.command == mavlink.MAV_CMD_DO_SET_MODE and result == TEMPORARILY_REJECTED and self.ap.personality.is_px4:
+            # Real PX4 acknowledged a refused mode change twice: ACCEPTED, then TEMPORARILY_REJECTED.
+            self._send(ep, mavlink.MAVLink_command_ack_message(m.command, ACCEPTED, 0, 0, m.get_srcSystem(),
+                                                               m.get_srcComponent()), addr)
         ack = mavlink.MAVLink_command_ack_message(m.command, result, 0, 0, m.get_srcSystem(), m.get_srcComponent())
         self._send(ep, ack, addr)
         if result == ACCEPTED and m.command == mavlink.MAV_CMD_REQUEST_MESSAGE:
@@ -150,6 +154,13 @@ class Handlers:
         if cmd == mavlink.MAV_CMD_INJECT_FAILURE:
             return ap.inject_failure(int(p[0]), int(p[1]), int(p[2]))
         if cmd == USER_1:
+            if p[0] == LOCKSTEP_IDLE:  # the tick answered without a setpoint (docs/lockstep.md)
+                lock = self.lockstep
+                if not lock.attached or not lock.from_client(m.get_srcSystem(), m.get_srcComponent()):
+                    return DENIED
+                if lock.answer(int(p[1])):
+                    self._answered()
+                return ACCEPTED
             if p[0] >= 0.5:
                 return self.lockstep.attach(m.get_srcSystem(), m.get_srcComponent(), p[1])
             if self.lockstep.from_client(m.get_srcSystem(), m.get_srcComponent()):
@@ -170,7 +181,8 @@ class Handlers:
 
     # --- setpoints -----------------------------------------------------------------------
 
-    def _setpoint(self, m: mavlink.MAVLink_message, sp: Setpoint | None, echoed_ms: int) -> None:
+    def _setpoint(self, m: mavlink.MAVLink_message, sp: Setpoint | None, echoed_ms: int,
+                  ignored: bool = False) -> None:
         """A setpoint, or None when invalid. From the lockstep client it must answer the pending tick;
         an invalid one still answers it (time moves on) but, as on PX4, is no proof of life."""
         ap = self.ap
@@ -178,7 +190,7 @@ class Handlers:
         answering = lock.attached and lock.from_client(m.get_srcSystem(), m.get_srcComponent())
         if answering and not lock.answer(echoed_ms):
             return
-        if sp is None:
+        if sp is None and not ignored:
             ap.counters.setpoints_rejected += 1
         else:
             ap.offer_setpoint(sp)
@@ -273,6 +285,11 @@ class Handlers:
 
     def _set_actuator_control_target(self, m: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int]) -> None:
         if not self._for_us(m):
+            return
+        echoed_ms = m.time_usec // 1000 if m.time_usec % 1000 == 0 else -1
+        if not self.ap.acts_on_actuator_setpoints:  # no handler: it answers a lockstep tick, nothing more
+            self.ap.counters.setpoints_ignored += 1
+            self._setpoint(m, None, echoed_ms, ignored=True)
             return
         if m.group_mlx != 0 or not _finite(*m.controls[:4]):
             self._setpoint(m, None, 0)

@@ -42,6 +42,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 USER_1 = 31010  # MAV_CMD_USER_1: lockstep attach/detach
+LOCKSTEP_IDLE = 2.0  # its param1 for "this tick answered, no setpoint" (param2: the tick's time_boot_ms)
 DEFAULT_RATE_HZ = 50.0
 DEFAULT_TIMEOUT_S = 0.5
 DETACH_AFTER_TIMEOUTS = 4

@@ -50,7 +50,7 @@ PX4_MODES: tuple[Mode, ...] = _modes(wire.PX4_MODES, {
 ARDUPILOT_MODES: tuple[Mode, ...] = _modes(wire.ARDUPILOT_MODES, {
     "STABILIZE": Behaviour.MANUAL, "ALT_HOLD": Behaviour.ALTITUDE, "GUIDED": Behaviour.OFFBOARD,
     "LOITER": Behaviour.POSITION, "RTL": Behaviour.RETURN, "LAND": Behaviour.LAND, "BRAKE": Behaviour.POSITION,
-    "GUIDED_NOGPS": Behaviour.OFFBOARD,
+    "GUIDED_NOGPS": Behaviour.OFFBOARD, "POSHOLD": Behaviour.POSITION, "SMART_RTL": Behaviour.RETURN,
 })
 
 
@@ -64,6 +64,7 @@ class Personality:
     initial_mode: str
     land_mode: str
     return_mode: str
+    companion_mode: str  # the mode in which an attitude-setpoint companion flies (scenario time 0)
 
     def by_name(self, name: str) -> Mode:
         for mode in self.modes:
@@ -94,6 +95,6 @@ class Personality:
         return self.name == "px4"
 
 
-PX4 = Personality("px4", 12, PX4_MODES, "AUTO.LOITER", "AUTO.LAND", "AUTO.RTL")
-ARDUPILOT = Personality("ardupilot", 3, ARDUPILOT_MODES, "STABILIZE", "LAND", "RTL")
+PX4 = Personality("px4", 12, PX4_MODES, "AUTO.LOITER", "AUTO.LAND", "AUTO.RTL", "OFFBOARD")
+ARDUPILOT = Personality("ardupilot", 3, ARDUPILOT_MODES, "STABILIZE", "LAND", "RTL", "GUIDED_NOGPS")
 PERSONALITIES = {"px4": PX4, "ardupilot": ARDUPILOT}

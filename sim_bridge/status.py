@@ -42,6 +42,7 @@ def status(bridge: Bridge) -> dict[str, Any]:
         "frames": frames,
         "setpoints": ap.counters.setpoints,
         "setpoints_rejected": ap.counters.setpoints_rejected,
+        "setpoints_ignored": ap.counters.setpoints_ignored,
         "commands": h.commands,
         "commands_rejected": h.commands_rejected,
         "foreign_target": h.foreign_target,

@@ -171,7 +171,8 @@ class Telemetry:
                 | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
                 | (mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE if px4
                    else mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST))
-        version = 0x010E00FF if px4 else 0x040500FF  # PX4 v1.14.0 / ArduCopter 4.5.0, release
+        major, minor = self.ap.px4_version
+        version = (major << 24 | minor << 16 | 0xFF) if px4 else 0x040500FF  # PX4 vX.Y.0 / ArduCopter 4.5.0
         return mavlink.MAVLink_autopilot_version_message(caps, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0,
                                                          0x52534D43, [0] * 18)
 

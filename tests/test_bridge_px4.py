@@ -48,7 +48,7 @@ def takeoff(c: LockstepClient) -> Tick:
 
 
 def enter_offboard(c: LockstepClient, tick: Tick, answer) -> Tick:
-    tick = fly(c, tick, 1.2, answer)  # PX4's entry rule: about a second of stream first
+    tick = fly(c, tick, 1.2, answer)  # a fresh setpoint is PX4's entry rule; a longer stream does no harm
     tick = c.next_tick()
     assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ACCEPTED
     answer(tick)
@@ -89,10 +89,18 @@ def test_signs_agree_with_px4(tmp_path: Path) -> None:
         assert tick.euler_ned[2] > 0.2  # +yaw turns clockwise seen from above (towards east)
 
 
-def test_offboard_needs_a_prior_stream_and_fails_safe(tmp_path: Path) -> None:
+def refused_twice(c: LockstepClient) -> None:
+    """Ask for OFFBOARD; PX4 answers a refusal ACCEPTED then TEMPORARILY_REJECTED, and the mode stays."""
+    c.mav.command_long_send(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, 6, 0, 0, 0, 0, 0)
+    acks = [c.reply(lambda m: m.get_type() == "COMMAND_ACK").result for _ in range(2)]
+    assert acks == [ACCEPTED, TEMPORARILY_REJECTED]
+    assert c.mode() != OFFBOARD  # a mode change would have sent a HEARTBEAT before the ACK
+
+
+def test_offboard_needs_a_fresh_setpoint_and_fails_safe(tmp_path: Path) -> None:
     with lockstep_bridge(2, tmp_path) as (c, status):
         c.wait_heartbeat()
-        assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == TEMPORARILY_REJECTED  # no stream at all
+        refused_twice(c)  # no setpoint at all
         assert c.set_param("COM_OF_LOSS_T", 0.5) == pytest.approx(0.5)
         land = struct.unpack("<f", struct.pack("<i", 4))[0]  # PX4 sends INT32 bytewise
         assert c.set_param("COM_OBL_RC_ACT", land, mavlink.MAV_PARAM_TYPE_INT32) == land
@@ -102,13 +110,18 @@ def test_offboard_needs_a_prior_stream_and_fails_safe(tmp_path: Path) -> None:
         def level(t: Tick) -> None:
             c.answer_attitude(t, 0.0, 0.0, 0.0, 0.39)
 
-        # The hold setpoints answering takeoff's ticks were a stream: break it (invalid setpoints are
-        # no proof of life), then offer a stream too young for PX4's entry rule.
-        tick = fly(c, tick, 1.0, lambda t: c.answer_attitude(t, nan, 0.0, 0.0, nan))
-        tick = fly(c, tick, 0.4, level)
+        # PX4's entry rule is freshness (the last valid setpoint younger than COM_OF_LOSS_T), not a
+        # stream's length: invalid setpoints for longer than that leave nothing fresh, one valid one is enough.
+        tick = fly(c, tick, 0.6, lambda t: c.answer_attitude(t, nan, 0.0, 0.0, nan))
+        refused_twice(c)
         tick = c.next_tick()
-        assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == TEMPORARILY_REJECTED
-        tick = enter_offboard(c, tick, level)
+        level(tick)
+        tick = c.next_tick()
+        assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ACCEPTED
+        level(tick)
+        tick = c.next_tick()
+        assert c.mode() == OFFBOARD
+        tick = fly(c, tick, 0.2, level)
         last_valid = tick.time_boot_ms
         # Non-finite setpoints still answer the lockstep ticks but are no proof of life: the loss
         # failsafe fires COM_OF_LOSS_T after the last valid one, into COM_OBL_RC_ACT (4: Land).

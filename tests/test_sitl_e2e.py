@@ -100,7 +100,7 @@ def _wait_for_steps(log_dir: Path, t_min: float, timeout_s: float = 20.0) -> Pat
 @pytest.mark.parametrize(("sig", "instance"), [(signal.SIGTERM, 24), (signal.SIGINT, 25)])
 def test_signal_mid_flight_hands_back_and_exits_cleanly(tmp_path: Path, sig: int, instance: int) -> None:
     status = tmp_path / "status.json"
-    with BridgeProcess(["--instance", str(instance), "--lockstep", "--lockstep-timeout", "1.5",
+    with BridgeProcess(["--instance", str(instance), "--lockstep", "--lockstep-timeout", "1.5", "--px4-version", "1.13",
                         "--config", f"config/{CONFIG}.yaml", "--scenario", "paper_helix",
                         "--status-json", str(status)]):
         node = _fly_subprocess(instance, tmp_path)
@@ -122,7 +122,7 @@ def test_signal_mid_flight_hands_back_and_exits_cleanly(tmp_path: Path, sig: int
 
 
 def test_a_flight_log_cut_by_sigkill_still_reads(tmp_path: Path) -> None:
-    with BridgeProcess(["--instance", "26", "--lockstep", "--lockstep-timeout", "1.5",
+    with BridgeProcess(["--instance", "26", "--lockstep", "--lockstep-timeout", "1.5", "--px4-version", "1.13",
                         "--config", f"config/{CONFIG}.yaml", "--scenario", "paper_helix"]):
         node = _fly_subprocess(26, tmp_path)
         try:
