@@ -761,8 +761,8 @@ class OffboardNode:
             raise
         except (NodeError, CommandError) as exc:
             self._finish("error", str(exc))
-            if self.t0_ms is not None:
-                await self.hand_back()
+            if self.t0_ms is not None or (self.opts.auto and self.client.status.armed):
+                await self.hand_back()  # ours: it flew, or --auto armed it
             raise NodeError(str(exc)) from exc
         finally:
             self.notifier.stopping(f"stopping: {self.outcome.reason}")

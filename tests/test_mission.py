@@ -1,0 +1,93 @@
+"""The --auto mission's steps, the braking reference and the link's unknown-id count (pure logic)."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import socket
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from rasmc_offboard.autopilot_client import AutopilotClient
+from rasmc_offboard.link import MavlinkLink
+from rasmc_offboard.mission import auto_mission
+from rasmc_offboard.node import stopping_reference
+from rasmc_offboard.types import Reference
+
+
+class Sent:
+    """Stands in for the link under AutopilotClient: records the COMMAND_LONGs it is asked to send."""
+
+    def __init__(self) -> None:
+        self.mav = mavlink.MAVLink(None, 255, 191)
+        self.commands: list[tuple[int, float, float]] = []
+
+    def send(self, msg: mavlink.MAVLink_message) -> None:
+        self.commands.append((msg.command, msg.param1, msg.param2))
+
+
+def steps(autopilot: str, height: float) -> list[str]:
+    async def build() -> list[str]:
+        client = AutopilotClient(Sent(), autopilot, 1, 1)
+        return [s.name for s in auto_mission(client, autopilot, height, lambda: 0.0, lambda: 0.0, lambda: 0.0).steps]
+    return asyncio.run(build())
+
+
+def test_mission_steps_per_autopilot_and_start_height() -> None:
+    assert steps("px4", 0.0) == ["arm", "proof of life", "mode OFFBOARD"]
+    assert steps("px4", 2.5) == ["arm", "home position", "takeoff to 2.5 m", "proof of life", "mode OFFBOARD"]
+    assert steps("ardupilot", 0.0) == ["mode GUIDED_NOGPS", "arm"]
+    assert steps("ardupilot", 2.5) == ["mode GUIDED", "arm", "takeoff to 2.5 m", "mode GUIDED_NOGPS"]
+
+
+def test_a_mode_step_is_done_only_when_the_heartbeat_shows_it_and_fails_quoting_the_ack() -> None:
+    async def run() -> tuple[list[str], str | None, int]:
+        link = Sent()
+        client = AutopilotClient(link, "px4", 1, 1)
+        client.status.armed = True
+        mission = auto_mission(client, "px4", 0.0, lambda: 0.0, lambda: 0.0, lambda: 1.0)
+        done = [mission.tick(t / 50, client) for t in range(0, 50)]  # arm + proof of life confirm at once
+        ack = mavlink.MAVLink_command_ack_message(mavlink.MAV_CMD_DO_SET_MODE, 0, 0, 0, 255, 191)
+        client.handle(ack)  # ACCEPTED ... and the HEARTBEAT never shows OFFBOARD
+        client.handle(mavlink.MAVLink_command_ack_message(mavlink.MAV_CMD_DO_SET_MODE, 1, 0, 0, 255, 191))
+        for t in range(50, 400):
+            mission.tick(t / 50, client)
+        asks = sum(1 for c in link.commands if c[0] == mavlink.MAV_CMD_DO_SET_MODE)
+        return [d for d in done if d], mission.failure, asks
+    confirmed, failure, asks = asyncio.run(run())
+    assert confirmed == ["arm", "proof of life"]
+    assert failure == "mode OFFBOARD: not confirmed within 5 s (last COMMAND_ACK: TEMPORARILY_REJECTED)"
+    assert asks == 5  # asked again every second while unconfirmed
+
+
+def test_stopping_reference_is_continuous_and_comes_to_rest() -> None:
+    end = Reference(1.0, 2.0, 3.0, 3.0, -1.0, 0.5, -2.0, 1.0, 0.0, psi=0.5)
+    start = stopping_reference(end, 0.0, 1.0)
+    assert (start.x, start.y, start.z, start.vx, start.vy, start.vz) == pytest.approx((1, 2, 3, 3, -1, 0.5))
+    assert (start.ax, start.ay, start.az) == pytest.approx((-2.0, 1.0, 0.0))  # no step in acceleration
+    later = stopping_reference(end, 12.0, 1.0)
+    assert math.hypot(later.vx, later.vy, later.vz) < 1e-3 and later.psi == 0.5
+    ds = 1e-4  # velocity is the derivative of position, acceleration of velocity
+    a, b = stopping_reference(end, 1.0, 1.0), stopping_reference(end, 1.0 + ds, 1.0)
+    assert (b.x - a.x) / ds == pytest.approx(a.vx, abs=1e-3) and (b.vx - a.vx) / ds == pytest.approx(a.ax, abs=1e-3)
+
+
+def test_message_ids_outside_the_dialect_are_counted_apart_from_garbage() -> None:
+    async def run():
+        link = await MavlinkLink.open("udpin://127.0.0.1:14797")
+        px4 = mavlink.MAVLink(None, 1, 1)
+        beat = px4.heartbeat_encode(2, 12, 1, 0, 3).pack(px4)
+        unknown = bytearray(beat)
+        unknown[7:10] = (380).to_bytes(3, "little")  # an id pymavlink's common set lacks (PX4 sends 8, 380, 411)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            for frame in (bytes(unknown), b"\x00garbage\xfd\x01", beat):
+                sock.sendto(frame, ("127.0.0.1", 14797))
+        msg = await link.recv(2.0)
+        await asyncio.sleep(0.05)
+        await link.close()
+        return msg, link.stats
+    msg, stats = asyncio.run(run())
+    assert msg.get_type() == "HEARTBEAT"
+    assert stats.unknown_messages == 1 and stats.unknown_ids == {380: 1}
+    assert stats.rejected_frames >= 1 and stats.frames_in == 1

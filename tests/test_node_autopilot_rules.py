@@ -1,0 +1,113 @@
+"""What the real autopilots taught the node (issue 10), each flown against the bridge.
+
+Every shipped scenario flies at its intended height (the autopilot's own takeoff first), a mode
+counts only when the HEARTBEAT shows it, torque setpoints are refused where they would be ignored,
+the node announces itself, its hover estimate does not learn on the ground, and a flight ends at
+rest. Instances 1-8 and 14-19 (see test_sitl_e2e.py for the port layout).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from pymavlink import mavutil
+
+from rasmc_offboard.flight_log import read_flight_log
+from rasmc_offboard.scenario import load_scenario
+from rasmc_offboard.sitl import SitlOptions, run_sitl
+from sim_bridge.launcher import BridgeProcess
+
+SCENARIOS = sorted(p.stem for p in Path("config/scenarios").glob("*.yaml"))
+
+
+def events(log, name: str) -> list[dict]:
+    return [e for e in log.events if e.get("event") == name]
+
+
+@pytest.mark.parametrize(("scenario", "instance"), [(name, 1 + i) for i, name in enumerate(SCENARIOS)])
+def test_every_shipped_scenario_flies_at_its_intended_height(tmp_path: Path, scenario: str, instance: int) -> None:
+    """The vehicle starts on the ground (z = 0); the trajectory is flown at the scenario's own heights."""
+    scn = load_scenario(scenario)
+    config = "paper_tuned" if scn.plant == "paper" else "f450"  # the printed gains diverge under the limits
+    result, _ = run_sitl(SitlOptions(scenario=scenario, config=config, instance=instance, out_dir=tmp_path,
+                                     realtime=scenario == "telemetry_loss"))
+    log = read_flight_log(result["logs"]["flight_log"])
+    start = events(log, "control_start")[0]
+    start_height = scn.initial.position_m[2]
+    assert start["position"][2] == pytest.approx(start_height, abs=0.3)  # the takeoff reached the start
+    assert start["origin"][2] == pytest.approx(0.0, abs=0.05)  # heights are above the ground it left
+    first_event = min(scn.first_event_s(), scn.pilot_switch.t_s if scn.pilot_switch else 1e9,
+                      *(d.start_s for d in scn.link.telemetry_dropouts))
+    settled = max(2.0, min(p.start_s for p in scn.phases))  # after the scenario's own transient
+    rows = [r for r in log.steps if settled <= r["t"] < min(first_event, scn.duration_s) and not r["stopping"]]
+    assert rows
+    for row in rows:
+        assert row["state"][2] == pytest.approx(row["ref"][2], abs=0.25), row["t"]
+    if start_height > 0.3:
+        assert min(r["state"][2] for r in rows) > 0.5 * start_height  # flown in the air, not sat on the ground
+
+
+def test_a_flight_ends_at_rest_before_the_hand_back(tmp_path: Path) -> None:
+    """paper_helix ends at 3 m/s: the node brakes (no step in acceleration) and hands back at rest."""
+    result, code = run_sitl(SitlOptions(scenario="paper_helix", config="paper_tuned", instance=14, out_dir=tmp_path))
+    assert code == 0, result["outcome"]
+    log = read_flight_log(result["logs"]["flight_log"])
+    assert events(log, "stopping")[0]["speed_mps"] > 2.5
+    assert events(log, "at_rest")[0]["at_rest"]
+    last = log.steps[-1]
+    assert sum(v * v for v in last["state"][3:6]) ** 0.5 < 0.2
+    assert result["outcome"]["reason"] == "done" and result["vehicle_final"]["mode"] == "AUTO.LAND"
+
+
+def test_hover_estimate_does_not_learn_on_the_ground(tmp_path: Path) -> None:
+    result, code = run_sitl(SitlOptions(scenario="paper_helix", config="paper_tuned", instance=15, out_dir=tmp_path))
+    assert code == 0
+    log = read_flight_log(result["logs"]["flight_log"])
+    seed = events(log, "hover_thrust_seed")[0]["value"]
+    on_ground = [r for r in log.steps if r["state"][2] < 0.01 and abs(r["state"][5]) < 0.01]
+    assert on_ground, "the helix starts on the ground"
+    assert all(r["hover_thrust"] == seed for r in on_ground)
+    assert log.steps[-1]["hover_thrust"] != seed  # it does learn in the air
+
+
+def fly(tmp_path: Path, instance: int, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "rasmc_offboard.cli", "fly", "--connect",
+                           f"udpin://127.0.0.1:{14540 + instance}", "--config", "paper_tuned", "--scenario",
+                           "paper_helix", "--log-dir", str(tmp_path / "logs"), *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize(("autopilot", "bridge_args", "instance"),
+                         [("ardupilot", ["--param", "GUID_OPTIONS=8"], 16), ("px4", [], 17)])
+def test_torque_setpoints_are_refused_where_the_autopilot_ignores_them(tmp_path: Path, autopilot: str,
+                                                                       bridge_args: list[str], instance: int) -> None:
+    with BridgeProcess(["--instance", str(instance), "--no-gcs", "--autopilot", autopilot, *bridge_args]):
+        done = fly(tmp_path, instance, "--autopilot", autopilot, "--setpoint", "actuator", "--auto")
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert "SET_ACTUATOR_CONTROL_TARGET" in done.stderr and "--setpoint attitude" in done.stderr
+
+
+def test_a_refused_offboard_is_an_error_not_a_flight(tmp_path: Path) -> None:
+    """COM_OF_LOSS_T 0: no setpoint is ever fresh enough, PX4 answers ACCEPTED then TEMPORARILY_REJECTED."""
+    with BridgeProcess(["--instance", "18", "--no-gcs", "--lockstep", "--px4-version", "1.13",
+                        "--param", "COM_OF_LOSS_T=0", "--config", "config/paper_tuned.yaml"]):
+        done = fly(tmp_path, 18, "--setpoint", "actuator", "--auto")
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert "mode OFFBOARD: not confirmed" in done.stderr and "TEMPORARILY_REJECTED" in done.stderr
+    log = read_flight_log(next((tmp_path / "logs").glob("*.jsonl")))
+    assert events(log, "control_start") == [] and not log.steps
+    assert events(log, "disarmed")  # it armed the vehicle itself: it leaves it disarmed on the ground
+
+
+def test_the_node_announces_itself_as_an_onboard_controller(tmp_path: Path) -> None:
+    result, _ = run_sitl(SitlOptions(scenario="hover", instance=19, out_dir=tmp_path))
+    conn = mavutil.mavlink_connection(result["logs"]["tlog"], dialect="common")
+    beats = []
+    while (msg := conn.recv_match(type="HEARTBEAT")) is not None:
+        if msg.get_srcComponent() == 191:
+            beats.append(msg)
+    assert beats and all(b.type == 18 and b.autopilot == 8 for b in beats)  # ONBOARD_CONTROLLER, no autopilot
+    assert len(beats) >= int(result["wall_s"]) - 3  # 1 Hz
