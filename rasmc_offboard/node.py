@@ -61,7 +61,7 @@ from rasmc_offboard.hover_thrust import HoverThrustEstimator
 from rasmc_offboard.link import LinkClosed
 from rasmc_offboard.mission import Mission, auto_mission
 from rasmc_offboard.profile import Profile
-from rasmc_offboard.safety import TelemetryWatchdog, TrackingGuard, all_finite, geofence_breach
+from rasmc_offboard.safety import OscillationGuard, TelemetryWatchdog, TrackingGuard, all_finite, geofence_breach
 from rasmc_offboard.scenario import Scenario
 from rasmc_offboard.sd_notify import SystemdNotifier
 from rasmc_offboard.setpoints import Setpoint, encode
@@ -178,6 +178,8 @@ class OffboardNode:
         self.watchdog = TelemetryWatchdog(prof.safety.telemetry_timeout_s)
         self.guard = TrackingGuard(prof.safety.tracking_error_max_m, prof.safety.tracking_error_time_s,
                                    prof.safety.tracking_guard_after_s)
+        self.oscillation = OscillationGuard(prof.safety.oscillation_max_rad, prof.safety.oscillation_min_hz,
+                                            prof.safety.oscillation_window_s)
         self.hover = HoverThrustEstimator(prof.vehicle.hover_thrust_normalised, prof.vehicle.gravity_mps2)
         self.stats = NodeStats()
         self.phase = Phase.CONNECTING
@@ -354,6 +356,11 @@ class OffboardNode:
         if not self.opts.auto:
             return  # field: the pilot arms and selects the node's mode
         if self.mission is None:
+            if status.armed and not status.on_ground:
+                self.error = (f"--auto starts on the ground, but the vehicle is armed and not landed (mode "
+                              f"{status.mode}); land it first, or fly without --auto and select {self.node_mode}")
+                self._finish("error", self.error)
+                return
             self.mission = self._build_mission()
         if not status.armed:
             self.ground_z = state.z  # where "the ground" is for the takeoff height
@@ -466,7 +473,7 @@ class OffboardNode:
         if self.faults is not None:
             in_offboard = self.client.status.mode == modes.offboard_mode(self.opts.autopilot)
             self._fault_actions(self.faults.step(tau, state.z, in_offboard, fence is None, error))
-        reason = fence or self.guard.update(tau, error)
+        reason = fence or self.guard.update(tau, error) or self.oscillation.update(tau, state.phi, state.theta)
         if reason:
             self.trigger_failsafe(reason, hand_back="hold")
 

@@ -10,6 +10,7 @@ returns ``None`` when all is well or a short reason string, which the node logs 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -34,6 +35,11 @@ class SafetyConfig:
     tracking_error_max_m: float = field(default=1.5, metadata=bounds(gt=0.0))
     tracking_error_time_s: float = field(default=1.0, metadata=bounds(ge=0.0))
     tracking_guard_after_s: float = field(default=5.0, metadata=bounds(ge=0.0))  # skip the start transient
+    # A sustained attitude oscillation (a limit cycle: the autopilot's attitude lag against the
+    # position loop, or a ratcheting adaptive gain) ends the flight: peak to peak above this, ...
+    oscillation_max_rad: float = field(default=0.35, metadata=bounds(gt=0.0))
+    oscillation_min_hz: float = field(default=0.4, metadata=bounds(gt=0.0))  # ... faster than this ...
+    oscillation_window_s: float = field(default=4.0, metadata=bounds(gt=0.0))  # ... over this window
 
 
 def geofence_breach(fence: Geofence, state: VehicleState, origin: tuple[float, float, float]) -> str | None:
@@ -65,6 +71,54 @@ class TrackingGuard:
         if t - self._since >= self.hold_s:
             return f"tracking error {error_m:.2f} m above {self.max_error_m:g} m for {t - self._since:.2f} s"
         return None
+
+
+class OscillationGuard:
+    """Fires on a sustained roll or pitch oscillation: large peak to peak, and fast.
+
+    Over the last ``window_s`` of measured roll and pitch: peak to peak above ``max_rad`` and
+    at least ``2 * min_hz * window_s`` crossings of the window's mean. A circle's tilt turns
+    slowly (one period of the circle); a limit cycle (measured on real PX4 and ArduCopter:
+    0.8-1 Hz, +-0.3-0.6 rad) crosses its mean several times a window.
+    """
+
+    def __init__(self, max_rad: float, min_hz: float, window_s: float) -> None:
+        self.max_rad = max_rad
+        self.min_crossings = math.ceil(2.0 * min_hz * window_s)
+        self.window_s = window_s
+        self._samples: deque[tuple[float, float, float]] = deque()
+
+    def update(self, t: float, roll: float, pitch: float) -> str | None:
+        samples = self._samples
+        samples.append((t, roll, pitch))
+        while samples[0][0] < t - self.window_s:
+            samples.popleft()
+        if t - samples[0][0] < 0.95 * self.window_s:
+            return None
+        for axis, name in ((1, "roll"), (2, "pitch")):
+            values = [s[axis] for s in samples]
+            swing = max(values) - min(values)
+            if swing <= self.max_rad:
+                continue
+            crossings = _crossings(values, sum(values) / len(values), swing / 4.0)
+            if crossings >= self.min_crossings:
+                hz = crossings / (2.0 * self.window_s)
+                return (f"{name} oscillation {swing:.2f} rad peak to peak at {hz:.1f} Hz over {self.window_s:g} s "
+                        f"(limit {self.max_rad:g} rad)")
+        return None
+
+
+def _crossings(values: list[float], mean: float, band: float) -> int:
+    """Crossings of ``mean`` that go from below ``mean - band`` to above ``mean + band`` or back
+    (the band keeps sensor noise on a slow pass through the mean from counting many times)."""
+    side = 0
+    count = 0
+    for v in values:
+        now = 1 if v > mean + band else -1 if v < mean - band else 0
+        if now and now != side:
+            count += side != 0
+            side = now
+    return count
 
 
 class TelemetryWatchdog:
