@@ -356,8 +356,8 @@ class OffboardNode:
         if not self.opts.auto:
             return  # field: the pilot arms and selects the node's mode
         if self.mission is None:
-            if status.armed and not status.on_ground:
-                self.error = (f"--auto starts on the ground, but the vehicle is armed and not landed (mode "
+            if status.airborne:
+                self.error = (f"--auto starts on the ground, but the vehicle is armed and in the air (mode "
                               f"{status.mode}); land it first, or fly without --auto and select {self.node_mode}")
                 self._finish("error", self.error)
                 return
