@@ -41,9 +41,11 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard import modes
+from rasmc_offboard.attitude_response import AttitudeResponse, fit
 from rasmc_offboard.autopilot_client import MAV_RESULT_ACCEPTED, MAV_RESULT_NAMES, AutopilotClient, CommandError
 from rasmc_offboard.controllers.factory import make_controller
 from rasmc_offboard.fault_plan import (
@@ -85,6 +87,7 @@ STOP_TIME_CONSTANT_S = 1.0
 STOP_MIN_S = 3.0
 STOP_MAX_S = 10.0
 REST_SPEED_MPS = 0.2
+RESPONSE_FIT_S = 6.0  # fit the autopilot's attitude response on the first seconds in control
 MISSION_WALL_TIMEOUT_S = 120.0  # takeoff and mode changes in real time, on top of the connect timeout
 ATTITUDE_TC_WARN_S = 0.1  # an attitude response slower than this lags the position loop noticeably
 GRACE_AFTER_OVERRIDE_S = 1.0
@@ -201,6 +204,7 @@ class OffboardNode:
         self.ground_z: float | None = None  # local z on the ground before arming (--auto)
         self.angle_boost = False  # ArduPilot ATC_ANGLE_BOOST: it divides our throttle by cos(tilt) itself
         self.stop_from: Reference | None = None  # the trajectory's end, once the node brakes to rest
+        self.response_samples: list[tuple[float, ...]] | None = []  # until the response is fitted
         self.override_detected = False
         self.override_t_s: float | None = None
         self.offboard_requests_after_override = 0
@@ -425,6 +429,8 @@ class OffboardNode:
             self.target_cmd = self.ctrl.position.update(tau, state, ref)
             self.last_position_ms = time_boot_ms
             self._safety_checks(tau, state, ref)
+            if self.opts.setpoint == "attitude":
+                self._identify_attitude_response(tau, state)
         target = self.target_cmd
         torques = BodyTorques()
         if self.opts.setpoint == "actuator":
@@ -438,6 +444,29 @@ class OffboardNode:
                       (k * torques.roll / tmax[0], k * torques.pitch / tmax[1], k * torques.yaw / tmax[2]))
         self._log_step(tau, state, ref, target, torques, thrust)
         return sp
+
+    def _identify_attitude_response(self, tau: float, state: VehicleState) -> None:
+        """Commanded against measured tilt over the first seconds, fitted once (``attitude_response.py``)."""
+        target = self.target_cmd
+        if self.response_samples is None or target is None:
+            return
+        self.response_samples.append((tau, target.roll, target.pitch, state.phi, state.theta))
+        if tau < RESPONSE_FIT_S:
+            return
+        data = np.array(self.response_samples)
+        self.response_samples = None
+        fitted = fit(data[:, 0], data[:, 1:3], data[:, 3:5])
+        self.log.event("attitude_response", tau, **({"lag_s": fitted.lag_s, "delay_s": fitted.delay_s,
+                                                     "fit_rms_rad": fitted.fit_rms_rad} if fitted else
+                                                    {"fitted": False, "why": "too little excitation"}))
+        if fitted is not None:
+            self._warn_if_slow(fitted)
+
+    def _warn_if_slow(self, response: AttitudeResponse) -> None:
+        if response.effective_s > ATTITUDE_TC_WARN_S:
+            self.log.event("warning", None, what=f"the autopilot's attitude response lags {response.effective_s:.2f} s "
+                           f"({response.source}: {response.lag_s:.2f} s lag + {response.delay_s:.2f} s delay); the "
+                           "position loop sees it, and gains tuned for a faster inner loop can ring")
 
     def _bring_to_rest(self, since_end_s: float, state: VehicleState) -> None:
         """After the trajectory: brake to rest before handing back (PX4's Hold brakes over metres)."""
@@ -511,7 +540,8 @@ class OffboardNode:
         self.log.step({
             "t": tau, "stopping": self.stop_from is not None, "state": list(state.as_tuple()),
             "ref": [ref.x, ref.y, ref.z, ref.vx, ref.vy, ref.vz, ref.psi],
-            "cmd": [target.roll, target.pitch, target.yaw], "thrust_n": target.thrust_n, "thrust_norm": thrust_norm,
+            "cmd": [target.roll, target.pitch, target.yaw],
+            "thrust_n": target.thrust_n, "thrust_norm": thrust_norm,
             "torques": [torques.roll, torques.pitch, torques.yaw], "estimates": self.ctrl.estimates(),
             "hover_thrust": self.hover.hover, "derate": self.derate,
             "link": {"telemetry": self.stats.telemetry_received, "setpoints": self.stats.setpoints_sent,
@@ -652,9 +682,8 @@ class OffboardNode:
             attitude_tc = values["ATC_INPUT_TC"]
         self.log.event("autopilot_params", None, angle_boost_compensated=self.angle_boost,
                        attitude_time_constant_s=attitude_tc, **values)
-        if attitude_tc is not None and attitude_tc > ATTITUDE_TC_WARN_S:
-            self.log.event("warning", None, what=f"the autopilot shapes attitude targets with a time constant of "
-                           f"{attitude_tc:.2f} s (> {ATTITUDE_TC_WARN_S:g} s): the position loop sees that lag")
+        if attitude_tc is not None:
+            self._warn_if_slow(AttitudeResponse(attitude_tc, 0.0))
 
     async def preflight_timeout(self) -> None:
         """``--auto``: a mission whose ticks stopped (no telemetry) must not leave the node waiting for ever."""

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 import random
 
+import pytest
+
 from rasmc_offboard.safety import OscillationGuard
 
 
@@ -29,3 +31,24 @@ def test_slow_or_small_tilts_and_noisy_transients_do_not() -> None:
     assert fly(OscillationGuard(0.35, 0.4, 4.0), lambda t: 0.1 * math.sin(2 * math.pi * 2.0 * t)) is None  # small
     transient = lambda t: 0.6 * math.exp(-t) * math.sin(2.0 * t)  # noqa: E731 - one swing and back, then noise
     assert fly(OscillationGuard(0.35, 0.4, 4.0), transient, noise=0.03) is None
+
+
+def test_attitude_response_fit_recovers_lag_and_delay() -> None:
+    import numpy as np
+
+    from rasmc_offboard.attitude_response import fit
+
+    dt, lag, delay = 0.02, 0.14, 0.10
+    t = np.arange(0.0, 6.0, dt)
+    rng = np.random.default_rng(0)
+    commanded = np.column_stack([0.1 * np.sin(2.0 * t) + 0.05 * np.sign(np.sin(5.0 * t)), 0.05 * np.sin(3.1 * t)])
+    measured = np.zeros_like(commanded)
+    d = round(delay / dt)
+    for k in range(1, len(t)):
+        u = commanded[max(k - 1 - d, 0)]
+        measured[k] = measured[k - 1] + dt / (lag + dt) * (u - measured[k - 1])
+    measured += rng.normal(0.0, 0.002, measured.shape)
+    response = fit(t, commanded, measured)
+    assert response is not None and response.source == "fitted"
+    assert response.lag_s == pytest.approx(lag, abs=0.021) and response.delay_s == pytest.approx(delay, abs=0.021)
+    assert fit(t, np.zeros_like(commanded), measured) is None  # nothing commanded: nothing to learn

@@ -1,0 +1,59 @@
+"""The autopilot's attitude response, identified in flight: the part of the plant the position loop sees.
+
+With attitude setpoints the autopilot closes the attitude loop, and the position loop's tilt
+command reaches the vehicle late. ``fit`` identifies a first-order lag behind a pure delay from
+commanded against measured roll and pitch on the first seconds in control; the node logs it
+(``attitude_response``) beside the guess from parameters (``ATC_INPUT_TC``, or ``1 / MC_ROLL_P``
+on PX4) and warns when it is slow. Measured on real SITL: PX4 SIH 0.12-0.14 s of lag behind a
+0.10 s delay; ArduCopter 0.15-0.20 s of ``ATC_INPUT_TC`` shaping behind 0.02 s. Controllers
+tuned against a fast inner loop ring at 0.5-1 Hz on PX4's (measured with LQR and RASMC); a lead
+on the tilt command was tried and made it worse (the delay, not the lag, dominates), so the
+remedy left is a predictor over the delay or gains for the slower loop (README).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+LAG_GRID_S = np.arange(0.02, 0.52, 0.02)
+MAX_DELAY_S = 0.2
+
+
+@dataclass(frozen=True)
+class AttitudeResponse:
+    """Measured attitude ~ first-order lag ``lag_s`` behind a pure delay ``delay_s`` of the command."""
+
+    lag_s: float
+    delay_s: float
+    fit_rms_rad: float | None = None  # None: a guess from parameters, not fitted
+    source: str = "parameters"
+
+    @property
+    def effective_s(self) -> float:
+        return self.lag_s + self.delay_s
+
+
+def fit(t: np.ndarray, commanded: np.ndarray, measured: np.ndarray) -> AttitudeResponse | None:
+    """Least-squares lag and delay from samples (rows: time; columns: roll, pitch), or None if unexcited."""
+    if len(t) < 50 or float(np.std(commanded)) < 0.01:
+        return None
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0.0:
+        return None
+    delays = range(round(MAX_DELAY_S / dt) + 1)
+    best: tuple[float, float, int] | None = None
+    for lag in LAG_GRID_S:
+        a = dt / (lag + dt)
+        y = np.empty_like(commanded)
+        y[0] = measured[0]
+        for k in range(1, len(commanded)):
+            y[k] = y[k - 1] + a * (commanded[k - 1] - y[k - 1])
+        for d in delays:
+            shifted = np.concatenate([np.repeat(y[:1], d, axis=0), y[:len(y) - d]])
+            err = float(np.sqrt(np.mean((shifted - measured) ** 2)))
+            if best is None or err < best[0]:
+                best = (err, float(lag), d)
+    assert best is not None
+    return AttitudeResponse(best[1], best[2] * dt, best[0], "fitted")
