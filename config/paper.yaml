@@ -107,3 +107,9 @@ controllers:
       rate_d: [0.6, 0.6, 0.0]            # MC_*RATE_D 0.003, 0.003, 0 x A
       rate_i_max_rad_s2: [60.0, 60.0, 6.0]  # MC_*R_INT_LIM 0.3 x A
       rate_d_cutoff_hz: 30.0             # IMU_DGYRO_CUTOFF
+
+# The paper's fault (2 sin(3 pi t) N m on every axis from 10 s) forces a 1.5 Hz attitude swing of
+# +-0.2-0.5 rad by design, and it goes on after the trajectory while the node brakes to rest: the
+# oscillation guard is set to catch only a divergence here, not the scenario's own forcing.
+safety:
+  oscillation_max_rad: 1.2

@@ -31,6 +31,9 @@ TAKEOFF_MIN_HEIGHT_M = 0.3  # a scenario starting lower than this starts on the 
 TAKEOFF_TOLERANCE_M = 0.25  # takeoff done within this of the start height ...
 TAKEOFF_SETTLED_MPS = 0.3  # ... and climbing slower than this
 PROOF_OF_LIFE_S = 0.5  # PX4 accepts OFFBOARD while the last setpoint is younger than COM_OF_LOSS_T
+# The first request waits for a vehicle that is up but not yet ready (ArduCopter refuses GUIDED and
+# arming until its EKF uses GPS, about 40 s after boot on real SITL).
+FIRST_STEP_TIMEOUT_S = 90.0
 
 
 @dataclass
@@ -47,6 +50,8 @@ class Mission:
     """A list of steps run one after the other on ticks; ``failure`` says why one timed out."""
 
     def __init__(self, steps: list[Step]) -> None:
+        if steps:
+            steps[0].timeout_s = max(steps[0].timeout_s, FIRST_STEP_TIMEOUT_S)
         self.steps = steps
         self.index = 0
         self.started_s: float | None = None

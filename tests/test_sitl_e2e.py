@@ -21,7 +21,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard.experiment import prepare, simulate
-from rasmc_offboard.flight_log import read_flight_log
+from rasmc_offboard.flight_log import FlightLogError, read_flight_log
 from rasmc_offboard.sitl import SitlOptions, run_sitl
 from sim_bridge.launcher import BridgeProcess
 
@@ -90,8 +90,11 @@ def _wait_for_steps(log_dir: Path, t_min: float, timeout_s: float = 20.0) -> Pat
     while time.monotonic() < deadline:
         logs = list(log_dir.glob("*.jsonl"))
         if logs:
-            log = read_flight_log(logs[0])
-            if log.steps and log.steps[-1]["t"] >= t_min:
+            try:
+                log = read_flight_log(logs[0])
+            except FlightLogError:
+                log = None  # created, header not written yet
+            if log is not None and log.steps and log.steps[-1]["t"] >= t_min:
                 return logs[0]
         time.sleep(0.05)
     raise TimeoutError(f"no flight log with steps past {t_min} s in {log_dir}")
