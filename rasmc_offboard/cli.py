@@ -234,8 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default="hover", help="what to fly once in control (default: hover)")
     p.add_argument("--controller", choices=CONTROLLERS, default="rasmc")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
-    p.add_argument("--setpoint", choices=("attitude", "actuator"), default="attitude",
-                   help="attitude: SET_ATTITUDE_TARGET (autopilot runs the inner loop); actuator: torques")
+    p.add_argument("--setpoint", choices=("attitude", "rates", "actuator"), default="attitude",
+                   help="attitude: SET_ATTITUDE_TARGET (autopilot runs the attitude loop); rates: body rates "
+                        "(the companion runs the attitude loop's outer part); actuator: torques (PX4 <= 1.13)")
     p.add_argument("--log-dir", default="logs", help="flight log and .tlog go here")
     p.add_argument("--auto", action="store_true", help="bench/SITL only: arm, take OFFBOARD, fly, land, disarm")
     p.add_argument("--fault-plan", metavar="FILE", help="timed faults to inject in flight (docs/deployment.md)")
@@ -250,7 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="vehicle profile (default: by plant, as for sim)")
     p.add_argument("--instance", type=int, default=0, help="SITL instance N: ports 14540+N / 14580+N")
     p.add_argument("--realtime", action="store_true", help="real time instead of lockstep")
-    p.add_argument("--setpoint", choices=("attitude", "actuator"),
+    p.add_argument("--setpoint", choices=("attitude", "rates", "actuator"),
                    help="default: actuator on px4 (the bridge then announces PX4 1.13, the last to act on "
                         "torque setpoints), attitude on ardupilot (it has no torque setpoints)")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")

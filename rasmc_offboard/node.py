@@ -63,6 +63,7 @@ from rasmc_offboard.hover_thrust import HoverThrustEstimator
 from rasmc_offboard.link import LinkClosed
 from rasmc_offboard.mission import Mission, auto_mission
 from rasmc_offboard.profile import Profile
+from rasmc_offboard.rate_command import RateCommand
 from rasmc_offboard.safety import OscillationGuard, TelemetryWatchdog, TrackingGuard, all_finite, geofence_breach
 from rasmc_offboard.scenario import Scenario
 from rasmc_offboard.sd_notify import SystemdNotifier
@@ -188,7 +189,11 @@ class OffboardNode:
         self.phase = Phase.CONNECTING
         self.streaming = False
         self.lockstep = False
-        self.control_hz = prof.loops.attitude_hz if opts.setpoint == "actuator" else prof.loops.position_hz
+        # The companion runs the attitude loop (all of it, or its outer part) in actuator and rates modes.
+        self.control_hz = prof.loops.attitude_hz if opts.setpoint in ("actuator", "rates") else prof.loops.position_hz
+        self.rate_command = RateCommand(prof.controllers.rasmc.attitude.c if opts.controller == "rasmc" else
+                                        prof.controllers.pid.attitude.attitude_p,
+                                        prof.controllers.pid.attitude.rate_max_rad_s, 1.0 / prof.loops.position_hz)
         self.position_period_ms = round(1000.0 / prof.loops.position_hz)
         self.t0_ms: int | None = None
         self.origin = (0.0, 0.0, 0.0)  # the trajectory is flown relative to where control began
@@ -320,7 +325,8 @@ class OffboardNode:
         if self.phase == Phase.IN_CONTROL and state is not None:
             sp = self._control_step(msg.time_boot_ms, state)
         elif self.phase in (Phase.IN_CONTROL, Phase.HANDING_BACK) and self.last_setpoint is not None \
-                and self.client.status.mode == self.node_mode:
+                and self.client.status.mode == self.node_mode and (self.phase == Phase.IN_CONTROL or
+                                                                   self.opts.setpoint != "rates"):
             sp = self.last_setpoint  # a rejected sample, or the hand-back's mode change pending: hold it
         else:
             sp = self._proof_of_life(state)
@@ -405,7 +411,10 @@ class OffboardNode:
         airborne = self.client.status.armed and not self.client.status.on_ground
         thrust = self.hover.hover if airborne else 0.0
         self.last_thrust_norm = thrust
-        return Setpoint(self.opts.setpoint, thrust, 0.0, 0.0, yaw)
+        level = AttitudeTarget(0.0, 0.0, 0.0, yaw)
+        rates = self.rate_command.body_rates(state, level) if state is not None and self.opts.setpoint == "rates" \
+            else (0.0, 0.0, 0.0)
+        return Setpoint(self.opts.setpoint, thrust, 0.0, 0.0, yaw, rates=rates)
 
     def _control_step(self, time_boot_ms: int, state: VehicleState) -> Setpoint:
         prof, scn = self.opts.profile, self.opts.scenario
@@ -431,6 +440,7 @@ class OffboardNode:
             self._safety_checks(tau, state, ref)
             if self.opts.setpoint == "attitude":
                 self._identify_attitude_response(tau, state)
+            self.rate_command.new_target(self.target_cmd)
         target = self.target_cmd
         torques = BodyTorques()
         if self.opts.setpoint == "actuator":
@@ -440,8 +450,9 @@ class OffboardNode:
         sent = thrust * math.cos(state.phi) * math.cos(state.theta) if self.angle_boost else thrust
         tmax = prof.limits.torque_max_nm
         k = self.derate
+        rates = self.rate_command.body_rates(state, target) if self.opts.setpoint == "rates" else (0.0, 0.0, 0.0)
         sp = Setpoint(self.opts.setpoint, sent * k, target.roll, target.pitch, target.yaw,
-                      (k * torques.roll / tmax[0], k * torques.pitch / tmax[1], k * torques.yaw / tmax[2]))
+                      (k * torques.roll / tmax[0], k * torques.pitch / tmax[1], k * torques.yaw / tmax[2]), rates)
         self._log_step(tau, state, ref, target, torques, thrust)
         return sp
 

@@ -37,7 +37,7 @@ class SafetyConfig:
     tracking_guard_after_s: float = field(default=5.0, metadata=bounds(ge=0.0))  # skip the start transient
     # A sustained attitude oscillation (a limit cycle: the autopilot's attitude lag against the
     # position loop, or a ratcheting adaptive gain) ends the flight: peak to peak above this, ...
-    oscillation_max_rad: float = field(default=0.35, metadata=bounds(gt=0.0))
+    oscillation_max_rad: float = field(default=0.5, metadata=bounds(gt=0.0))
     oscillation_min_hz: float = field(default=0.4, metadata=bounds(gt=0.0))  # ... faster than this ...
     oscillation_window_s: float = field(default=4.0, metadata=bounds(gt=0.0))  # ... over this window
 

@@ -531,7 +531,10 @@ class Autopilot:
             return self._fly_attitude(t, st, AttitudeTarget(self._climb_thrust(st, sp), sp.roll, sp.pitch, sp.yaw))
         if sp.kind == "rates":
             tq = self.inner.update_rates(t, st, *sp.rates)
-            return ControlInput(clamp(sp.thrust, 0.0, 1.0) * full, tq.roll, tq.pitch, tq.yaw)
+            thrust = clamp(sp.thrust, 0.0, 1.0) * full
+            if not self.personality.is_px4 and self.params["ATC_ANGLE_BOOST"]:
+                thrust = min(full, thrust / max(math.cos(st.phi) * math.cos(st.theta), 0.1))
+            return ControlInput(thrust, tq.roll, tq.pitch, tq.yaw)
         if sp.kind == "torque":
             tx, ty, tz = self.torque_max
             r, p, y = (clamp(v, -1.0, 1.0) for v in sp.torque)

@@ -228,9 +228,15 @@ class Handlers:
             p, qq, r = frames.frd_to_flu((m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate))
             return Setpoint("rates", thrust=thrust, rates=(0.0 if mask & 1 else p, 0.0 if mask & 2 else qq,
                                                           0.0 if mask & 4 else r))
-        # ArduPilot Copter: attitude (+ optional yaw rate) with thrust; unit quaternion; rates all-or-none.
-        if mask & ATT_IGNORE_THRUST or mask & ATT_IGNORE_ATTITUDE:
+        # ArduPilot Copter: attitude (+ optional yaw rate) with thrust, or body rates alone (attitude ignored,
+        # all three rates); unit quaternion unless ignored; rates all-or-none (GCS_MAVLink_Copter.cpp).
+        if mask & ATT_IGNORE_THRUST:
             return None
+        if mask & ATT_IGNORE_ATTITUDE:
+            if rates_ignored:
+                return None
+            p, qq, r = frames.frd_to_flu((m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate))
+            return Setpoint("rates", thrust=thrust, rates=(p, qq, r))
         if rates_ignored not in (0, ATT_IGNORE_RATES, 3) or abs(frames.quat_norm(q) - 1.0) > 1e-3:  # type: ignore[arg-type]
             return None
         roll, pitch, yaw = frames.enu_euler_from_quat_ned(q)  # type: ignore[arg-type]

@@ -21,7 +21,7 @@ def fly(guard: OscillationGuard, roll, seconds: float = 10.0, hz: float = 50.0, 
 
 
 def test_a_limit_cycle_trips_the_guard() -> None:
-    reason = fly(OscillationGuard(0.35, 0.4, 4.0), lambda t: 0.3 * math.sin(2 * math.pi * 0.8 * t), noise=0.01)
+    reason = fly(OscillationGuard(0.5, 0.4, 4.0), lambda t: 0.3 * math.sin(2 * math.pi * 0.8 * t), noise=0.01)
     assert reason is not None and reason.startswith("roll oscillation 0.6")
 
 
