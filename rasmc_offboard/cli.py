@@ -1,7 +1,9 @@
 """``rasmc-offboard``: the command line. Each subcommand is a thin shell over a library call.
 
-Exit codes: 0 success, 2 bad input (config, scenario, option), 1 a run that failed.
-Config and scenario problems are printed one per line as ``FILE: dotted.key: what is wrong``.
+Exit codes: 0 success, 2 bad input (config, scenario, option), 1 a run that failed; ``fly`` and
+``sitl`` also say how a flight ended (``exit_codes``: 3 failsafe, 4 pilot override, 5 crashed,
+128+N a signal). Config and scenario problems are printed one per line as
+``FILE: dotted.key: what is wrong``; every other user mistake is one line, never a traceback.
 """
 
 from __future__ import annotations
@@ -14,10 +16,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rasmc_offboard import config
+from rasmc_offboard import config, exit_codes
 from rasmc_offboard.controllers.factory import CONTROLLERS
 
-EXIT_BAD_INPUT = 2
+EXIT_BAD_INPUT = exit_codes.REFUSED
 
 
 def _command_line(argv: Sequence[str]) -> str:
@@ -88,11 +90,26 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
+def _config_path(name: str) -> Path:
+    """A YAML path as given, else a shipped profile or scenario of that name (as ``--config``/``--scenario``)."""
+    from rasmc_offboard.profile import resolve_profile_path
+    from rasmc_offboard.scenario import resolve_scenario_path
+
+    given = Path(name)
+    if given.exists() or given.suffix in (".yaml", ".yml") or "/" in name:
+        return given
+    for resolve in (resolve_profile_path, resolve_scenario_path):
+        candidate = Path(resolve(name))
+        if candidate.exists():
+            return candidate
+    raise config.InputError(f"{name}: no such file, and no shipped profile or scenario of that name")
+
+
 def cmd_check_config(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rasmc_offboard.profile import Profile, profile_data
     from rasmc_offboard.scenario import Scenario
 
-    path = Path(args.file)
+    path = _config_path(args.file)
     data = config.read_yaml(path)
     if isinstance(data, dict) and "trajectory" in data:
         config.build(Scenario, data, str(path))
@@ -127,26 +144,31 @@ def cmd_fly(args: argparse.Namespace, argv: Sequence[str]) -> int:
                       controller=args.controller, autopilot=args.autopilot, setpoint=args.setpoint,
                       log_dir=Path(args.log_dir), auto=args.auto, fault_plan=plan,
                       allow_fault_injection=args.allow_fault_injection)
-    result, code = run_fly(opts)
-    print(json.dumps(_clean(result), indent=2))
+    result, code = run_fly(opts, quiet=args.quiet)
+    if result is not None:
+        print(json.dumps(_clean(result), indent=2))
     return code
 
 
 def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rasmc_offboard.experiment import metrics_table
-    from rasmc_offboard.sitl import SitlOptions, run_sitl
+    from rasmc_offboard.sitl import SitlError, SitlOptions, run_sitl
 
     opts = SitlOptions(scenario=args.scenario, controller=args.controller, plant=args.plant, config=args.config,
                        instance=args.instance, realtime=args.realtime, setpoint=args.setpoint,
                        autopilot=args.autopilot, out_dir=Path(args.out or "out/sitl"))
-    result, code = run_sitl(opts)
+    try:
+        result, code = run_sitl(opts, quiet=args.quiet)
+    except SitlError as exc:
+        print(f"rasmc-offboard sitl: {exc}", file=sys.stderr)
+        return exit_codes.ERROR
     if result.get("phases"):
         print(metrics_table([result]))
     link, final = result["link"], result["vehicle_final"]
     print(f"link: {link['telemetry_received']} telemetry in, {link['setpoints_sent']} setpoints out, "
           f"latency p50 {link['latency_ms']['p50']} ms p99 {link['latency_ms']['p99']} ms; "
           f"outcome {result['outcome']['reason']}; vehicle {final['mode']} armed={final['armed']} "
-          f"landed={final['landed']} crashed={final['crashed']}")
+          f"landed={final['landed']} crashed={final['crashed']}; exit {code}")
     _write_json(args.json, _clean(result))
     if args.out and result.get("phases"):
         from rasmc_offboard.figures import write_figures
@@ -159,9 +181,15 @@ def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rasmc_offboard.experiment import metrics_table
+    from rasmc_offboard.flight_log import FlightLogError
     from rasmc_offboard.report import build_report
 
-    result, record, log = build_report(args.log)
+    try:
+        result, record, log = build_report(args.log)
+    except FlightLogError as exc:
+        raise config.InputError(str(exc)) from None
+    except OSError as exc:
+        raise config.InputError(f"{args.log}: {exc.strerror or exc}") from None
     if log.truncated:
         print(f"{args.log}: the last line was cut (the writer was stopped mid-write); read {len(log.steps)} steps")
     if result.get("phases"):
@@ -223,10 +251,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("check-config",
                        help="validate a profile, scenario or fault-plan YAML (exit 2 and one line per problem)")
-    p.add_argument("file")
+    p.add_argument("file", help="a YAML path, or a shipped profile or scenario name (f450, motor_loss_30)")
     p.set_defaults(func=cmd_check_config)
 
-    p = sub.add_parser("fly", help="fly the vehicle over MAVLink (the onboard node)")
+    p = sub.add_parser("fly", help="fly the vehicle over MAVLink (the onboard node)", epilog=exit_codes.HELP)
     p.add_argument("--connect", required=True, metavar="URL",
                    help="udpin://0.0.0.0:14540, udpout://host:port, tcp://host:port or serial:///dev/ttyAMA0:921600")
     p.add_argument("--config", required=True, help="vehicle profile YAML (or a shipped name)")
@@ -240,19 +268,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fault-plan", metavar="FILE", help="timed faults to inject in flight (docs/deployment.md)")
     p.add_argument("--allow-fault-injection", action="store_true",
                    help="required with --fault-plan: you mean to break the vehicle on purpose")
+    p.add_argument("-q", "--quiet", action="store_true", help="no live status line on stderr (errors still print)")
     p.set_defaults(func=cmd_fly)
 
-    p = sub.add_parser("sitl", help="fly a scenario over MAVLink against the built-in bridge (a subprocess)")
+    p = sub.add_parser("sitl", help="fly a scenario over MAVLink against the built-in bridge (a subprocess)",
+                       epilog=exit_codes.HELP)
     p.add_argument("--scenario", required=True)
     p.add_argument("--controller", choices=CONTROLLERS, default="rasmc")
     p.add_argument("--plant", choices=("paper", "f450"))
     p.add_argument("--config", help="vehicle profile (default: by plant, as for sim)")
-    p.add_argument("--instance", type=int, default=0, help="SITL instance N: ports 14540+N / 14580+N")
+    p.add_argument("--instance", type=int, default=0,
+                   help="SITL instance N in 0..400: ports 14540+N / 14580+N / 18570+N")
     p.add_argument("--realtime", action="store_true", help="real time instead of lockstep")
     p.add_argument("--setpoint", choices=("attitude", "actuator"), default="actuator")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
     p.add_argument("--json", metavar="FILE")
     p.add_argument("--out", metavar="DIR")
+    p.add_argument("-q", "--quiet", action="store_true", help="no live status line on stderr")
     p.set_defaults(func=cmd_sitl)
 
     p = sub.add_parser("report", help="metrics and figures rebuilt from a flight log")
@@ -293,6 +325,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(args_list)
     try:
         return args.func(args, args_list)
+    except KeyboardInterrupt:  # outside the node's own handler (which hands back): start-up, offline runs
+        print(f"rasmc-offboard {args.command}: interrupted", file=sys.stderr)
+        return exit_codes.SIGNAL_BASE + 2
     except config.ConfigError as exc:
         for line in exc.lines():
             print(line, file=sys.stderr)

@@ -2,12 +2,14 @@
 
 Every flight writes, under ``--log-dir``, ``<stamp>-<scenario>.jsonl`` (the flight log,
 ``flight_log.py``) and ``<stamp>-<scenario>.tlog`` (all MAVLink traffic, pymavlink's format).
-The summary (``summary``) is what ``sitl`` merges into its JSON.
+The summary (``summary``) is what ``sitl`` merges into its JSON. The exit code says how the
+flight ended (``exit_codes``); while it runs, a one-line status goes to stderr (``progress.StatusLine``).
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import itertools
 import statistics
 import sys
@@ -15,10 +17,14 @@ import time
 from pathlib import Path
 from typing import Any
 
+from rasmc_offboard import exit_codes
 from rasmc_offboard.flight_log import FlightLog
-from rasmc_offboard.link import MavlinkLink
-from rasmc_offboard.node import FlyOptions, NodeError, NodeRefusal, OffboardNode
+from rasmc_offboard.link import LinkError, MavlinkLink
+from rasmc_offboard.node import FlyOptions, NodeError, NodeRefusal, OffboardNode, Phase
+from rasmc_offboard.progress import StatusLine
 from rasmc_offboard.sd_notify import SystemdNotifier
+
+STATUS_PERIOD_S = 0.25
 
 
 def _percentiles_ms(values: list[float]) -> dict[str, float | None]:
@@ -66,40 +72,102 @@ def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
     }
 
 
-async def fly(opts: FlyOptions) -> tuple[dict[str, Any], int]:
-    """Fly once; returns the summary and the exit code (0 flown or safely handed back, 1 failed, 2 refused)."""
+def status_text(node: OffboardNode, since: float) -> tuple[str, tuple[Any, ...]]:
+    """State, mode, error and link of a node running since ``since`` (monotonic), in one line; and what of
+    it counts as a change."""
+    status, stats = node.client.status, node.link.stats
+    t = node._scenario_time()
+    parts = [node.phase.value if t is None else f"{node.phase.value} t={t:.1f}s",
+             f"mode {status.mode}{' armed' if status.armed else ''}"]
+    if stats.frames_in == 0:
+        parts.append(f"link: nothing heard from {node.opts.url} for {time.monotonic() - since:.0f} s")
+    else:
+        parts.append(f"link: {stats.frames_in} in {stats.frames_out} out, {node.stats.telemetry_received} telemetry")
+    problem = ""
+    if node.failsafe.get("reason"):
+        problem = f"failsafe: {node.failsafe['reason']}"
+    elif node.error:
+        problem = f"error: {node.error}"
+    elif node.finished.is_set():
+        problem = f"ended: {node.outcome.reason} {node.outcome.detail}".rstrip()
+    if problem:
+        parts.append(problem)
+    return " | ".join(parts), (node.phase, status.mode, status.armed, stats.frames_in > 0, problem)
+
+
+async def _show_status(node: OffboardNode, line: StatusLine, since: float) -> None:
+    while True:
+        line.show(*status_text(node, since))
+        await asyncio.sleep(STATUS_PERIOD_S)
+
+
+async def _run_node(node: OffboardNode) -> None:
+    """``node.run()``, except that a signal while still waiting for the first HEARTBEAT ends at once."""
+    run = asyncio.ensure_future(node.run())
+    finished = asyncio.ensure_future(node.finished.wait())
+    try:
+        await asyncio.wait({run, finished}, return_when=asyncio.FIRST_COMPLETED)
+        if not run.done() and node.phase == Phase.CONNECTING:
+            run.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await run
+            return
+        await run
+    finally:
+        finished.cancel()
+
+
+async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | None, int]:
+    """Fly once; returns the summary (None if no vehicle ever answered) and the exit code (``exit_codes``)."""
     flight_log, tlog = log_paths(Path(opts.log_dir), opts.scenario.name)
     node_cfg = opts.profile.node
     header = {"scenario": opts.scenario.name, "controller": opts.controller, "profile": opts.profile.name,
               "autopilot": opts.autopilot, "setpoint": opts.setpoint, "auto": opts.auto, "url": opts.url,
               "phases": [{"name": p.name, "start_s": p.start_s, "end_s": p.end_s} for p in opts.scenario.phases],
               "first_event_s": opts.scenario.first_event_s(), "duration_s": opts.scenario.duration_s}
+    try:
+        link = await MavlinkLink.open(opts.url, source_system=node_cfg.source_system,
+                                      source_component=node_cfg.source_component,
+                                      target_system=node_cfg.target_system,
+                                      target_component=node_cfg.target_component,
+                                      signing_key_file=node_cfg.signing_key_file, tlog_path=str(tlog))
+    except LinkError as exc:
+        print(f"rasmc-offboard fly: {exc}", file=sys.stderr)
+        return None, exit_codes.ERROR
     log = FlightLog(flight_log, header)
-    link = await MavlinkLink.open(opts.url, source_system=node_cfg.source_system,
-                                  source_component=node_cfg.source_component, target_system=node_cfg.target_system,
-                                  target_component=node_cfg.target_component,
-                                  signing_key_file=node_cfg.signing_key_file, tlog_path=str(tlog))
     notifier = SystemdNotifier.from_environment()
     node = OffboardNode(opts, link, log, notifier)
-    code = 0
+    line = StatusLine(enabled=not quiet)
+    since = time.monotonic()
+    shower = asyncio.ensure_future(_show_status(node, line, since))
+    code, problem = exit_codes.DONE, ""
     try:
-        await node.run()
+        await _run_node(node)
+        code = exit_codes.for_outcome(node.outcome.reason, node.outcome.detail)
     except NodeRefusal as exc:
         log.event("refused", None, error=str(exc))
-        print(f"rasmc-offboard fly: {exc}", file=sys.stderr)
-        code = 2
+        code = exit_codes.REFUSED
+        problem = str(exc)
     except NodeError as exc:
         log.event("error", None, error=str(exc))
-        print(f"rasmc-offboard fly: {exc}", file=sys.stderr)
-        code = 1
+        code = exit_codes.ERROR
+        problem = str(exc)
     finally:
+        shower.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await shower
+        line.show(*status_text(node, since), final=True)
         await link.close()
         result = summary(node, flight_log, tlog)
         log.event("summary", None, **result)
         log.close()
         notifier.close()
+    if problem:
+        print(f"rasmc-offboard fly: {problem}", file=sys.stderr)
+    if node.client.status.heartbeats == 0:
+        return None, code
     return result, code
 
 
-def run_fly(opts: FlyOptions) -> tuple[dict[str, Any], int]:
-    return asyncio.run(fly(opts))
+def run_fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | None, int]:
+    return asyncio.run(fly(opts, quiet))

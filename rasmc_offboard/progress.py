@@ -1,7 +1,8 @@
-"""A one-line progress bar on stderr, shown only when stderr is a terminal."""
+"""One-line progress on stderr: a bar for offline runs (terminals only), a live status for `fly`."""
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -22,3 +23,32 @@ def progress_bar(label: str, stream=None) -> Callable[[float], None]:
         out.flush()
 
     return show
+
+
+class StatusLine:
+    """A live status on stderr: rewritten in place on a terminal; elsewhere (a pipe, the journal) a
+    new line when the status changes, at most every ``PIPE_PERIOD_S``, so a log is not flooded."""
+
+    PIPE_PERIOD_S = 5.0
+
+    def __init__(self, enabled: bool = True, stream=None) -> None:
+        self.out = stream or sys.stderr
+        self.enabled = enabled
+        self.tty = self.out.isatty()
+        self._last: object = None
+        self._last_t = -math.inf
+
+    def show(self, text: str, key: object = None, final: bool = False) -> None:
+        """``key``: what counts as a change (default the text itself)."""
+        if not self.enabled:
+            return
+        if self.tty:
+            self.out.write(f"\r\x1b[K{text}" + ("\n" if final else ""))
+            self.out.flush()
+            return
+        now = time.monotonic()
+        key = text if key is None else key
+        if final or key != self._last or now - self._last_t >= self.PIPE_PERIOD_S:
+            self.out.write(text + "\n")
+            self.out.flush()
+            self._last, self._last_t = key, now

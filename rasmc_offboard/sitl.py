@@ -3,7 +3,8 @@
 The bridge runs in lockstep unless ``realtime``; the node attaches to it over ordinary
 MAVLink (``docs/lockstep.md``), so the same node code flies SITL and the real vehicle. The
 result is the metrics schema of ``sim`` plus ``link``, ``failsafe``, ``pilot_override``,
-``vehicle_final`` and ``logs``.
+``vehicle_final`` and ``logs``. The exit code is the node's (``exit_codes``), except that a vehicle
+the bridge reports crashed exits ``CRASHED`` whatever the node thought of its flight.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rasmc_offboard import exit_codes
+from rasmc_offboard.config import InputError
 from rasmc_offboard.fly import run_fly
 from rasmc_offboard.node import FlyOptions
 from rasmc_offboard.profile import load_profile, resolve_profile_path
@@ -29,6 +32,18 @@ API_PORT_BASE = 14540
 # setpoint held: long enough that a loaded machine's stall does not change the run, shorter than
 # the node's own lockstep telemetry timeout (node.LOCKSTEP_TELEMETRY_TIMEOUT_S).
 LOCKSTEP_TIMEOUT_S = 1.5
+BRIDGE_READY_TIMEOUT_S = 60.0
+READY_PREFIX = b"rasmc-sim-bridge ready:"
+MAX_INSTANCE = 400  # the bridge's --instance range: ports 14540+N, 14580+N, 18570+N
+
+
+class SitlError(RuntimeError):
+    """The SITL run itself failed (the bridge did not start or did not answer)."""
+
+
+def check_instance(instance: int) -> None:
+    if not 0 <= instance <= MAX_INSTANCE:
+        raise InputError(f"--instance {instance}: expected 0..{MAX_INSTANCE} (UDP ports 14540+N, 14580+N, 18570+N)")
 
 
 @dataclass
@@ -68,9 +83,27 @@ def vehicle_final(status: dict[str, Any]) -> dict[str, Any]:
                                                 "offboard_requests_after_override")}
 
 
-def run_sitl(opts: SitlOptions) -> tuple[dict[str, Any], int]:
+def _bridge_failure(proc: subprocess.Popen[bytes], log_path: Path) -> str:
+    lines = log_path.read_text(errors="replace").strip().splitlines() if log_path.exists() else []
+    why = lines[-1] if lines else "no output"
+    state = f"exited {proc.returncode}" if proc.returncode is not None else "did not answer"
+    return f"the bridge {state}: {why} (log: {log_path})"
+
+
+def _wait_ready(proc: subprocess.Popen[bytes], log_path: Path, timeout_s: float = BRIDGE_READY_TIMEOUT_S) -> None:
+    """Until the bridge prints its ready line: a bridge that cannot start is an error now, not a 30 s wait."""
+    deadline = time.monotonic() + timeout_s
+    while READY_PREFIX not in log_path.read_bytes():
+        if proc.poll() is not None or time.monotonic() > deadline:
+            raise SitlError(_bridge_failure(proc, log_path))
+        time.sleep(0.01)
+
+
+def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int]:
+    """Fly; the result JSON and the exit code. Raises ``SitlError`` when there was no flight to report."""
     from rasmc_offboard.experiment import DEFAULT_PROFILE
 
+    check_instance(opts.instance)
     scenario = load_scenario(opts.scenario)
     plant = opts.plant or scenario.plant
     config = resolve_profile_path(opts.config or DEFAULT_PROFILE[plant])
@@ -79,18 +112,24 @@ def run_sitl(opts: SitlOptions) -> tuple[dict[str, Any], int]:
     out.mkdir(parents=True, exist_ok=True)
     status_path = out / f"bridge-status-{opts.instance}.json"
     status_path.unlink(missing_ok=True)
-    bridge_log = open(out / f"bridge-{opts.instance}.log", "wb")  # noqa: SIM115
+    bridge_log_path = out / f"bridge-{opts.instance}.log"
+    bridge_log = open(bridge_log_path, "wb")  # noqa: SIM115
+    # Its own session: a Ctrl-C at the terminal reaches the node, which hands back, and then we stop the bridge.
     proc = subprocess.Popen(bridge_command(opts, plant, config, status_path), stdout=bridge_log,
-                            stderr=subprocess.STDOUT)
+                            stderr=subprocess.STDOUT, start_new_session=True)
     started = time.monotonic()
+    summary = None
     try:
+        _wait_ready(proc, bridge_log_path)
         fly_opts = FlyOptions(url=f"udpin://127.0.0.1:{API_PORT_BASE + opts.instance}", profile=profile,
                               scenario=scenario, controller=opts.controller, autopilot=opts.autopilot,
                               setpoint=opts.setpoint, log_dir=out / "logs", auto=True)
-        summary, code = run_fly(fly_opts)
+        summary, code = run_fly(fly_opts, quiet=quiet)
     finally:
         _stop(proc)
         bridge_log.close()
+    if summary is None:
+        raise SitlError(_bridge_failure(proc, bridge_log_path))
     status = json.loads(status_path.read_text()) if status_path.exists() else {}
     result, _, _ = build_report(summary["logs"]["flight_log"])
     result.update({"wall_s": time.monotonic() - started, "scenario": scenario.name, "controller": opts.controller,
@@ -99,4 +138,6 @@ def run_sitl(opts: SitlOptions) -> tuple[dict[str, Any], int]:
         result[key] = summary[key]
     result["vehicle_final"] = vehicle_final(status)
     result["bridge"] = status
+    if result["vehicle_final"]["crashed"]:
+        code = exit_codes.CRASHED
     return result, code
