@@ -126,6 +126,11 @@ async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | N
               "phases": [{"name": p.name, "start_s": p.start_s, "end_s": p.end_s} for p in opts.scenario.phases],
               "first_event_s": opts.scenario.first_event_s(), "duration_s": opts.scenario.duration_s}
     try:
+        Path(opts.log_dir).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"rasmc-offboard fly: --log-dir {opts.log_dir}: {exc.strerror}", file=sys.stderr)
+        return None, exit_codes.REFUSED
+    try:
         link = await MavlinkLink.open(opts.url, source_system=node_cfg.source_system,
                                       source_component=node_cfg.source_component,
                                       target_system=node_cfg.target_system,

@@ -250,7 +250,7 @@ def test_a_motor_fault_is_injected_acknowledged_and_the_abort_hands_back_to_hold
         finally:
             px4.close()
         code, log = _fly(32, tmp_path, plan_text, "--allow-fault-injection")
-    assert code == 0
+    assert code == 3  # the abort is a failsafe (rasmc_offboard.exit_codes)
     (check,) = _events(log, "fault_plan_check")
     assert check["allowed"] and check["sys_failure_en"] == 1.0
     records = _events(log, "fault_plan")

@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from rasmc_offboard import exit_codes
 from rasmc_offboard.experiment import prepare, simulate
 from rasmc_offboard.flight_log import read_flight_log
 from rasmc_offboard.sitl import SitlOptions, run_sitl
@@ -28,9 +29,9 @@ from sim_bridge.launcher import BridgeProcess
 CONFIG = "paper_tuned"
 
 
-def sitl(tmp_path: Path, scenario: str, instance: int, **kw) -> dict:
+def sitl(tmp_path: Path, scenario: str, instance: int, expect: int = exit_codes.DONE, **kw) -> dict:
     result, code = run_sitl(SitlOptions(scenario=scenario, config=CONFIG, instance=instance, out_dir=tmp_path, **kw))
-    assert code == 0, result["outcome"]
+    assert code == expect, result["outcome"]
     return result
 
 
@@ -49,14 +50,14 @@ def test_paper_helix_over_mavlink_matches_the_offline_run(tmp_path: Path) -> Non
 
 
 def test_attitude_setpoints_fly_through_the_autopilots_inner_loop(tmp_path: Path) -> None:
-    flown = sitl(tmp_path, "pilot_override", 21, setpoint="attitude")
+    flown = sitl(tmp_path, "pilot_override", 21, exit_codes.OVERRIDE, setpoint="attitude")
     phase = flown["phases"]["before_override"]
     assert phase["pos_err_max_m"] < 0.3
     assert not flown["vehicle_final"]["crashed"]
 
 
 def test_pilot_override_is_respected(tmp_path: Path) -> None:
-    flown = sitl(tmp_path, "pilot_override", 22)
+    flown = sitl(tmp_path, "pilot_override", 22, exit_codes.OVERRIDE)
     assert flown["pilot_override"]["detected"]
     assert flown["pilot_override"]["t_s"] == pytest.approx(6.0, abs=0.05)
     assert flown["outcome"]["reason"] == "override"
@@ -68,7 +69,7 @@ def test_pilot_override_is_respected(tmp_path: Path) -> None:
 
 
 def test_telemetry_loss_is_detected_and_the_vehicle_ends_safe(tmp_path: Path) -> None:
-    flown = sitl(tmp_path, "telemetry_loss", 23, realtime=True)
+    flown = sitl(tmp_path, "telemetry_loss", 23, exit_codes.FAILSAFE, realtime=True)
     failsafe = flown["failsafe"]
     assert failsafe["triggered"] and "no telemetry" in failsafe["reason"]
     assert failsafe["detection_latency_s"] < 0.5
@@ -111,7 +112,7 @@ def test_signal_mid_flight_hands_back_and_exits_cleanly(tmp_path: Path, sig: int
         finally:
             if node.poll() is None:
                 node.kill()
-        assert node.returncode == 0, out
+        assert node.returncode == 128 + sig, out
     log = read_flight_log(log_path)
     assert not log.truncated
     events = {e["event"]: e for e in log.events}
@@ -160,12 +161,12 @@ def _hostile_sender(port: int, stop: threading.Event, sent: list[int]) -> None:
 
 
 def test_hostile_datagrams_and_foreign_telemetry_change_nothing(tmp_path: Path) -> None:
-    clean = sitl(tmp_path / "clean", "pilot_override", 27)
+    clean = sitl(tmp_path / "clean", "pilot_override", 27, exit_codes.OVERRIDE)
     stop, sent = threading.Event(), [0]
     sender = threading.Thread(target=_hostile_sender, args=(14540 + 28, stop, sent), daemon=True)
     sender.start()
     try:
-        attacked = sitl(tmp_path / "attacked", "pilot_override", 28)
+        attacked = sitl(tmp_path / "attacked", "pilot_override", 28, exit_codes.OVERRIDE)
     finally:
         stop.set()
         sender.join(5)
@@ -195,7 +196,7 @@ def test_leaving_the_geofence_hands_back_to_hold(tmp_path: Path) -> None:
                                    "    - {t_s: 10, position_m: [12, 0, 2]}\n")
     result, code = run_sitl(SitlOptions(scenario=scenario, config=_profile(tmp_path, "  geofence: {radius_m: 5.0}\n"),
                                         instance=29, out_dir=tmp_path))
-    assert code == 0
+    assert code == exit_codes.FAILSAFE
     assert result["failsafe"]["triggered"] and result["failsafe"]["reason"].startswith("geofence")
     assert 4.0 < result["failsafe"]["t_s"] < 10.0
     assert result["vehicle_final"]["mode"] == "AUTO.LOITER" and not result["vehicle_final"]["crashed"]
@@ -205,7 +206,7 @@ def test_sustained_tracking_error_hands_back_to_hold(tmp_path: Path) -> None:
     scenario = _scenario(tmp_path, "  kind: step\n  center_m: [0, 0, 2]\n  step_m: [3, 0, 0]\n  step_time_s: 6\n")
     profile = _profile(tmp_path, "  tracking_error_max_m: 0.5\n  tracking_error_time_s: 0.3\n")
     result, code = run_sitl(SitlOptions(scenario=scenario, config=profile, instance=19, out_dir=tmp_path))
-    assert code == 0
+    assert code == exit_codes.FAILSAFE
     assert result["failsafe"]["triggered"] and result["failsafe"]["reason"].startswith("tracking error")
     assert 6.3 <= result["failsafe"]["t_s"] < 7.0
     assert result["vehicle_final"]["mode"] == "AUTO.LOITER"

@@ -283,7 +283,7 @@ def test_fly_under_systemd_notify_and_watchdog(tmp_path: Path) -> None:
             if node.poll() is None:
                 node.kill()
                 node.wait()
-    assert node.returncode == 0, (tmp_path / "node.out").read_text()
+    assert node.returncode == 143, (tmp_path / "node.out").read_text()  # SIGTERM; SuccessExitStatus=143
     assert sd.times("READY=1") == [ready] and len(sd.times("STOPPING=1")) == 1
     log = read_flight_log(next(log_dir.glob("*.jsonl")))
     assert not log.truncated

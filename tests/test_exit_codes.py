@@ -1,0 +1,178 @@
+"""How `fly`, `sitl`, `report` and `check-config` end, as a script sees them: exit code and stderr.
+
+Every command is a real subprocess; the SITL ones fly the bridge on 127.0.0.1 (instances 34-39,
+clear of the other suites, see tests/test_sitl_e2e.py).
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from rasmc_offboard import exit_codes
+from rasmc_offboard.flight_log import read_flight_log
+
+CLI = [sys.executable, "-m", "rasmc_offboard.cli"]
+
+
+def run(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def one_line_error(result: subprocess.CompletedProcess[str], expected: str) -> None:
+    assert "Traceback" not in result.stderr, result.stderr
+    lines = [ln for ln in result.stderr.splitlines() if ln.startswith("rasmc-offboard")]
+    assert len(lines) == 1 and expected in lines[0], result.stderr
+
+
+def test_the_exit_codes_are_distinct_and_keep_0_and_2() -> None:
+    codes = [exit_codes.DONE, exit_codes.ERROR, exit_codes.REFUSED, exit_codes.FAILSAFE, exit_codes.OVERRIDE,
+             exit_codes.CRASHED, exit_codes.for_outcome("signal", "SIGINT"),
+             exit_codes.for_outcome("signal", "SIGTERM")]
+    assert len(set(codes)) == len(codes)
+    assert (exit_codes.DONE, exit_codes.REFUSED) == (0, 2)  # the systemd unit depends on these two
+    assert codes[-2:] == [130, 143]
+    unit = (Path(__file__).parent.parent / "systemd" / "rasmc-offboard.service").read_text()
+    assert "RestartPreventExitStatus=2" in unit and "SuccessExitStatus=143" in unit
+    assert "exit codes:" in run("fly", "--help").stdout and "3 failsafe" in run("sitl", "--help").stdout
+
+
+@pytest.mark.parametrize(("url", "said"), [
+    ("serial:///dev/nonexistent:57600", "cannot open serial:///dev/nonexistent:57600: No such file or directory"),
+    ("tcp://127.0.0.1:1", "cannot open tcp://127.0.0.1:1"),
+])
+def test_a_link_that_cannot_open_is_one_line_and_exit_1(tmp_path: Path, url: str, said: str) -> None:
+    result = run("fly", "--connect", url, "--config", "f450", "--log-dir", str(tmp_path))
+    assert result.returncode == exit_codes.ERROR
+    one_line_error(result, said)
+    assert result.stdout == ""
+
+
+def test_report_on_a_missing_file_or_a_file_that_is_not_a_flight_log(tmp_path: Path) -> None:
+    missing = run("report", str(tmp_path / "nothing.jsonl"), "--out", str(tmp_path / "out"))
+    assert missing.returncode == exit_codes.REFUSED
+    one_line_error(missing, "nothing.jsonl: No such file or directory")
+    other = tmp_path / "notes.txt"
+    other.write_text("hello\n")
+    wrong = run("report", str(other), "--out", str(tmp_path / "out"))
+    assert wrong.returncode == exit_codes.REFUSED
+    one_line_error(wrong, "notes.txt: not a flight log")
+    binary = run("report", sys.executable, "--out", str(tmp_path / "out"))
+    assert binary.returncode == exit_codes.REFUSED and "Traceback" not in binary.stderr
+
+
+def test_check_config_takes_shipped_profile_and_scenario_names() -> None:
+    profile, scenario = run("check-config", "f450"), run("check-config", "motor_loss_30")
+    assert profile.returncode == 0 and "valid profile" in profile.stdout, profile.stderr
+    assert scenario.returncode == 0 and "valid scenario" in scenario.stdout, scenario.stderr
+    unknown = run("check-config", "no_such_thing")
+    assert unknown.returncode == exit_codes.REFUSED
+    one_line_error(unknown, "no_such_thing: no such file, and no shipped profile or scenario of that name")
+
+
+def test_an_instance_out_of_range_is_refused_before_anything_starts(tmp_path: Path) -> None:
+    result = run("sitl", "--scenario", "hover", "--instance", "99999", "--out", str(tmp_path))
+    assert result.returncode == exit_codes.REFUSED
+    one_line_error(result, "--instance 99999: expected 0..400")
+    assert "14540" not in result.stdout and not list(tmp_path.iterdir())
+
+
+def _quick_timeout_profile(tmp_path: Path) -> str:
+    path = tmp_path / "impatient.yaml"
+    path.write_text("base: f450\nname: impatient\nnode:\n  connect_timeout_s: 1.5\n")
+    return str(path)
+
+
+def test_a_silent_port_shows_a_live_status_then_a_clear_timeout(tmp_path: Path) -> None:
+    args = ["fly", "--connect", "udpin://127.0.0.1:14579", "--config", _quick_timeout_profile(tmp_path),
+            "--log-dir", str(tmp_path / "logs")]
+    result = run(*args)
+    assert result.returncode == exit_codes.ERROR
+    assert result.stdout == ""  # no summary full of nulls: there was no flight
+    status = [ln for ln in result.stderr.splitlines() if ln.startswith("connecting |")]
+    assert status and "mode UNKNOWN" in status[0] and "nothing heard from udpin://127.0.0.1:14579" in status[0]
+    one_line_error(result, "no HEARTBEAT from system 1 component 1 on udpin://127.0.0.1:14579 within 1.5 s")
+    quiet = run(*args, "-q")
+    assert quiet.returncode == exit_codes.ERROR
+    assert quiet.stderr.strip().splitlines() == [
+        "rasmc-offboard fly: no HEARTBEAT from system 1 component 1 on udpin://127.0.0.1:14579 within 1.5 s"]
+
+
+def test_a_signal_while_connecting_ends_at_once_with_its_own_code(tmp_path: Path) -> None:
+    node = subprocess.Popen([*CLI, "fly", "--connect", "udpin://127.0.0.1:14578", "--config", "f450",
+                             "--log-dir", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30.0
+        while not list(tmp_path.glob("*.jsonl")) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.3)
+        node.send_signal(signal.SIGINT)
+        asked = time.monotonic()
+        _, err = node.communicate(timeout=10)
+    finally:
+        if node.poll() is None:
+            node.kill()
+    assert node.returncode == 130 and time.monotonic() - asked < 5.0  # not the 30 s connect timeout
+    assert "ended: signal SIGINT" in err and "Traceback" not in err
+
+
+def _scenario(tmp_path: Path, text: str) -> str:
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+def _sitl(tmp_path: Path, instance: int, *args: str) -> tuple[subprocess.CompletedProcess[str], dict]:
+    out = tmp_path / "result.json"
+    result = run("sitl", "-q", "--instance", str(instance), "--out", str(tmp_path / "out"), "--json", str(out),
+                 *args, timeout=300)
+    return result, json.loads(out.read_text()) if out.exists() else {}
+
+
+def test_sitl_after_a_failsafe_exits_3(tmp_path: Path) -> None:
+    scenario = _scenario(tmp_path, "name: away\nplant: paper\nduration_s: 10\ninitial: {position_m: [0, 0, 0]}\n"
+                                   "trajectory:\n  kind: step\n  center_m: [0, 0, 2]\n  step_m: [30, 0, 0]\n"
+                                   "  step_time_s: 3\n")
+    result, data = _sitl(tmp_path, 34, "--scenario", scenario, "--config", "paper_tuned")
+    assert result.returncode == exit_codes.FAILSAFE, result.stderr
+    assert data["outcome"]["reason"] == "failsafe" and not data["vehicle_final"]["crashed"]
+    assert "exit 3" in result.stdout
+
+
+def test_sitl_after_a_crash_exits_5_whatever_the_node_thought(tmp_path: Path) -> None:
+    scenario = _scenario(tmp_path, "name: crash\nplant: f450\nduration_s: 8\ninitial: {position_m: [0, 0, 0]}\n"
+                                   "trajectory: {kind: hover, center_m: [0, 0, 2]}\n"
+                                   "motor_faults: [{start_s: 4.0, motor: 1, kind: loss, effectiveness: 0.0}]\n")
+    result, data = _sitl(tmp_path, 35, "--scenario", scenario)
+    assert result.returncode == exit_codes.CRASHED, result.stderr
+    assert data["vehicle_final"]["crashed"]
+    assert any("crash" in e for e in data["bridge"]["events"])
+
+
+def test_sitl_interrupted_hands_back_and_exits_130(tmp_path: Path) -> None:
+    out = tmp_path / "result.json"
+    proc = subprocess.Popen([*CLI, "sitl", "-q", "--scenario", "paper_helix", "--config", "paper_tuned",
+                             "--instance", "36", "--out", str(tmp_path / "out"), "--json", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            logs = list((tmp_path / "out" / "logs").glob("*.jsonl"))
+            if logs and (steps := read_flight_log(logs[0]).steps) and steps[-1]["t"] >= 2.0:
+                break
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    data = json.loads(out.read_text())
+    assert data["outcome"]["reason"] == "signal"
+    assert data["vehicle_final"]["mode"] == "AUTO.LOITER" and not data["vehicle_final"]["crashed"]
