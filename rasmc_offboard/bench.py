@@ -7,6 +7,8 @@
 - ``sitl_lockstep_rtf``: paper_helix flown by ``rasmc-offboard sitl`` (bridge subprocess in lockstep,
   the node over MAVLink, profile paper_tuned): the simulated seconds the bridge advanced (takeoff,
   scenario, landing; its status JSON) over the wall time of the whole command, bridge start to stop.
+  Measured in the same invocation as ``offline_rtf``, so the two can be compared.
+- ``sitl_lockstep_rtf_f450``: the same for motor_loss_30 on the F450 plant (profile f450).
 - ``latency_ms``: p50/p99 of the node's telemetry-in to setpoint-out time (``link.latency_ms``) in a
   realtime SITL flight of paper_helix.
 - ``campaign_1000_wall_s``: ``rasmc-offboard campaign --scenario paper_helix --config paper_tuned
@@ -19,8 +21,9 @@
 - ``bridge``: ``sim_bridge.bench.bridge_bench()`` (bridge cost per physics step, telemetry jitter,
   the reference client's lockstep speed).
 
-SITL parts use instances 80-82 (the tests use 1-39; 40-79 would share their ports). ``--skip`` takes any
-of ``SECTIONS``.
+The SITL parts use instances ``instance_base`` .. ``instance_base + 6`` (default 80: the tests use
+1-39, and 40-79 would share their ports, see ``check_instance_base``). ``--skip`` takes any of
+``SECTIONS``. ``goals_table`` prints each figure beside its goal.
 """
 
 from __future__ import annotations
@@ -46,10 +49,81 @@ from rasmc_offboard.types import ControlInput, Reference, VehicleState
 
 SECTIONS = ("controller", "plant", "offline", "sitl", "latency", "campaign", "vectorised", "memory", "bridge")
 SITL_PROFILE = "paper_tuned"
-# Instance N binds 14580+N and sends to 14540+N, so N and N+40 share a port: 80-82 stay clear of the
+# Instance N binds 14580+N and sends to 14540+N, so N and N+40 share a port: 80.. stays clear of the
 # tests' 1-39 (and of 41-79, their partners).
-LOCKSTEP_INSTANCE, LATENCY_INSTANCE, MEMORY_INSTANCE = 80, 81, 82
+DEFAULT_INSTANCE_BASE = 80
+# base: lockstep paper_helix, +1 lockstep F450, +2 latency, +3 memory, +4..+6 the bridge's own bench
+INSTANCES_USED = 7
+TEST_INSTANCES = range(1, 80)  # the tests' 1-39 and the instances that share their ports
+MAX_INSTANCE = 400  # the bridge's --instance range
 API_PORT_BASE = 14540
+
+# (figure, key path into the results, "<=" or ">=", goal, unit): the goals of issues 1 and 12.
+GOALS: tuple[tuple[str, tuple[str, ...], str, float, str], ...] = (
+    ("RASMC position + attitude step", ("controller_step_us", "rasmc"), "<=", 20.0, "us"),
+    ("offline paper_helix (RASMC, 1 kHz physics)", ("offline_rtf",), ">=", 100.0, "x real time"),
+    ("lockstep sitl paper_helix, whole command", ("sitl_lockstep_rtf",), ">=", 10.0, "x real time"),
+    ("lockstep sitl motor_loss_30 (F450), whole command", ("sitl_lockstep_rtf_f450",), ">=", 15.0, "x real time"),
+    ("realtime latency p99 (telemetry in to setpoint out)", ("latency_ms", "p99"), "<=", 2.0, "ms"),
+    ("campaign, 1000 runs", ("campaign_1000_wall_s",), "<=", 120.0, "s"),
+)
+# Figures without a goal, shown beside the others.
+FIGURES: tuple[tuple[str, tuple[str, ...], str], ...] = (
+    ("paper plant step", ("plant_step_us", "paper"), "us"),
+    ("F450 plant step", ("plant_step_us", "f450"), "us"),
+    ("vectorised campaign, 1000 runs", ("campaign_1000_vectorised_wall_s",), "s"),
+    ("node peak RSS", ("node_peak_rss_mb",), "MiB"),
+    ("bridge cost per physics step", ("bridge", "step_cost_us"), "us"),
+    ("bridge lockstep paper_helix, 50 Hz reference client", ("bridge", "lockstep_paper_helix", "rtf"),
+     "x real time"),
+)
+
+
+def check_instance_base(base: int) -> None:
+    """The bench's instances must exist and must not share a port with the tests' (N and N+40 share one)."""
+    from rasmc_offboard.config import InputError
+
+    last = base + INSTANCES_USED - 1
+    if base < 0 or last > MAX_INSTANCE:
+        raise InputError(f"--instance-base {base}: expected 0..{MAX_INSTANCE - INSTANCES_USED + 1} "
+                         f"(the bench uses instances N..N+{INSTANCES_USED - 1})")
+    if any(i in TEST_INSTANCES for i in range(base, last + 1)):
+        print(f"rasmc-offboard bench: warning: instances {base}..{last} share ports with the tests' 1-39 "
+              f"(and 41-79); do not run both at once", file=sys.stderr)
+
+
+def _lookup(results: dict[str, Any], path: tuple[str, ...]) -> float | None:
+    value: Any = results
+    for key in path:
+        if not isinstance(value, dict) or value.get(key) is None:
+            return None
+        value = value[key]
+    return float(value)
+
+
+def goals(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each goal with what was measured and whether it passed (``None``: not measured in this run)."""
+    out = []
+    for label, path, op, goal, unit in GOALS:
+        measured = _lookup(results, path)
+        passed = None if measured is None else (measured <= goal if op == "<=" else measured >= goal)
+        out.append({"figure": ".".join(path), "label": label, "goal": f"{op} {goal:g} {unit}",
+                    "measured": measured, "pass": passed})
+    return out
+
+
+def goals_table(results: dict[str, Any]) -> str:
+    """A Markdown table: figure, goal, measured, pass/miss; then the figures that have no goal."""
+    rows = ["| figure | goal | measured | |", "|---|---|---|---|"]
+    for g, (_, _, _, _, unit) in zip(goals(results), GOALS, strict=True):
+        measured = "skipped" if g["measured"] is None else f"{g['measured']:.3g} {unit}"
+        verdict = {True: "pass", False: "**miss**", None: ""}[g["pass"]]
+        rows.append(f"| {g['label']} (`{g['figure']}`) | {g['goal']} | {measured} | {verdict} |")
+    for label, path, unit in FIGURES:
+        value = _lookup(results, path)
+        if value is not None:
+            rows.append(f"| {label} (`{'.'.join(path)}`) | | {value:.3g} {unit} | |")
+    return "\n".join(rows)
 
 
 def _states(n: int) -> list[tuple[VehicleState, Reference]]:
@@ -114,25 +188,27 @@ def offline_rtf(repeats: int = 3) -> float:
     return scenario.duration_s / statistics.median(walls)
 
 
-def _sitl(realtime: bool, instance: int, out_dir: Path) -> dict[str, Any]:
+def _sitl(realtime: bool, instance: int, out_dir: Path, scenario: str = "paper_helix",
+          config: str = SITL_PROFILE) -> dict[str, Any]:
     from rasmc_offboard.sitl import SitlOptions, run_sitl
 
-    result, code = run_sitl(SitlOptions(scenario="paper_helix", config=SITL_PROFILE, instance=instance,
+    result, code = run_sitl(SitlOptions(scenario=scenario, config=config, instance=instance,
                                         realtime=realtime, out_dir=out_dir))
     if code != 0:
-        raise RuntimeError(f"the SITL flight failed: {result['outcome']}")
+        raise RuntimeError(f"the SITL flight failed (exit {code}): {result['outcome']}")
     return result
 
 
-def sitl_lockstep(instance: int = LOCKSTEP_INSTANCE) -> dict[str, float]:
+def sitl_lockstep(instance: int = DEFAULT_INSTANCE_BASE, scenario: str = "paper_helix",
+                  config: str = SITL_PROFILE) -> dict[str, float]:
     """Simulated seconds of the whole lockstep ``sitl`` flight over its wall time (module docstring)."""
     with tempfile.TemporaryDirectory() as tmp:
-        result = _sitl(False, instance, Path(tmp))
+        result = _sitl(False, instance, Path(tmp), scenario, config)
     sim_s, wall_s = result["bridge"]["sim_time_s"], result["wall_s"]
-    return {"rtf": sim_s / wall_s, "sim_s": sim_s, "wall_s": wall_s}
+    return {"rtf": sim_s / wall_s, "sim_s": sim_s, "wall_s": wall_s, "scenario": scenario}
 
 
-def realtime_latency_ms(instance: int = LATENCY_INSTANCE) -> dict[str, float]:
+def realtime_latency_ms(instance: int = DEFAULT_INSTANCE_BASE + 2) -> dict[str, float]:
     """The node's telemetry-to-setpoint latency in a realtime SITL flight of paper_helix."""
     with tempfile.TemporaryDirectory() as tmp:
         result = _sitl(True, instance, Path(tmp))
@@ -182,7 +258,7 @@ def _vm_hwm_kib(pid: int) -> int | None:
     return None
 
 
-def node_peak_rss(duration_s: float = 60.0, instance: int = MEMORY_INSTANCE) -> dict[str, Any]:
+def node_peak_rss(duration_s: float = 60.0, instance: int = DEFAULT_INSTANCE_BASE + 3) -> dict[str, Any]:
     """Peak RSS of the node (``rasmc-offboard fly --auto`` as a subprocess) through a realtime flight.
 
     ``VmHWM`` of the node's own process, sampled every 0.1 s until it exits (it only grows). Not the
@@ -226,8 +302,11 @@ def _available_controllers() -> list[str]:
 
 
 def run_benchmarks(quick: bool = False, skip: tuple[str, ...] = (),
-                   log: Callable[[str], None] = lambda line: None) -> dict[str, Any]:
-    """Every section not in ``skip`` (``SECTIONS``); a skipped figure is ``None``. ``log`` hears each start."""
+                   log: Callable[[str], None] = lambda line: None,
+                   instance_base: int = DEFAULT_INSTANCE_BASE) -> dict[str, Any]:
+    """Every section not in ``skip`` (``SECTIONS``); a skipped figure is ``None``. ``log`` hears each start.
+    SITL instances ``instance_base`` .. ``instance_base + INSTANCES_USED - 1``."""
+    check_instance_base(instance_base)
     unknown = sorted(set(skip) - set(SECTIONS))
     if unknown:
         from rasmc_offboard.config import InputError
@@ -238,7 +317,7 @@ def run_benchmarks(quick: bool = False, skip: tuple[str, ...] = (),
     details: dict[str, Any] = {}
     results: dict[str, Any] = {
         "machine": {"python": platform.python_version(), "processor": platform.machine(), "cpus": os.cpu_count()},
-        "quick": quick, "skipped": list(skip),
+        "quick": quick, "skipped": list(skip), "instance_base": instance_base,
     }
 
     def section(name: str, key: str, measure: Callable[[], Any]) -> None:
@@ -255,11 +334,15 @@ def run_benchmarks(quick: bool = False, skip: tuple[str, ...] = (),
     section("offline", "offline_rtf", lambda: offline_rtf(repeats=1 if quick else 3))
 
     def lockstep() -> float:
-        details["sitl_lockstep"] = sitl_lockstep()
+        details["sitl_lockstep"] = sitl_lockstep(instance_base)
         return details["sitl_lockstep"]["rtf"]
 
+    def lockstep_f450() -> float:
+        details["sitl_lockstep_f450"] = sitl_lockstep(instance_base + 1, "motor_loss_30", "f450")
+        return details["sitl_lockstep_f450"]["rtf"]
+
     def latency() -> dict[str, float]:
-        details["latency"] = realtime_latency_ms()
+        details["latency"] = realtime_latency_ms(instance_base + 2)
         return {k: details["latency"][k] for k in ("p50", "p99")}
 
     def campaign() -> float | None:
@@ -273,10 +356,11 @@ def run_benchmarks(quick: bool = False, skip: tuple[str, ...] = (),
         return wall if runs == 1000 else None
 
     def memory() -> float:
-        details["memory"] = node_peak_rss(15.0 if quick else 60.0)
+        details["memory"] = node_peak_rss(15.0 if quick else 60.0, instance_base + 3)
         return details["memory"]["peak_rss_mb"]
 
     section("sitl", "sitl_lockstep_rtf", lockstep)
+    section("sitl", "sitl_lockstep_rtf_f450", lockstep_f450)
     section("latency", "latency_ms", latency)
     section("campaign", "campaign_1000_wall_s", campaign)
     section("vectorised", "campaign_1000_vectorised_wall_s", vectorised)
@@ -285,8 +369,9 @@ def run_benchmarks(quick: bool = False, skip: tuple[str, ...] = (),
     def bridge() -> dict[str, Any]:
         from sim_bridge.bench import bridge_bench
 
-        return bridge_bench()
+        return bridge_bench(instance_base + 4)
 
     section("bridge", "bridge", bridge)
     results["details"] = details
+    results["goals"] = goals(results)
     return results

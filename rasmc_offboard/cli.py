@@ -220,8 +220,11 @@ def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rasmc_offboard.bench import run_benchmarks
 
     skip = tuple(name.strip() for name in (args.skip or "").split(",") if name.strip())
-    results = run_benchmarks(quick=args.quick, skip=skip, log=lambda line: print(line, file=sys.stderr, flush=True))
-    print(json.dumps(results, indent=2))
+    from rasmc_offboard.bench import goals_table
+
+    results = run_benchmarks(quick=args.quick, skip=skip, log=lambda line: print(line, file=sys.stderr, flush=True),
+                             instance_base=args.instance_base)
+    print(goals_table(results))
     _write_json(args.json, _clean(results))
     return 0
 
@@ -310,8 +313,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="write campaign.md and histograms here (--only-run: the run's figures)")
     p.set_defaults(func=cmd_campaign)
 
-    p = sub.add_parser("bench", help="measure speed (a benchmark, not a test): prints numbers")
-    p.add_argument("--json", metavar="FILE", help="also write the numbers here")
+    p = sub.add_parser("bench", help="measure speed (a benchmark, not a test): each figure beside its goal")
+    p.add_argument("--json", metavar="FILE", help="write every number (and the goals) here")
+    p.add_argument("--instance-base", type=int, default=80, metavar="N",
+                   help="SITL instances N..N+6 (default 80, clear of the tests' 1-39 and their partners 41-79)")
     p.add_argument("--quick", action="store_true",
                    help="shorter: fewer repeats, 200-run campaigns (1000-run figures null), a 15 s memory flight")
     p.add_argument("--skip", metavar="A,B", help="sections to leave out: controller, plant, offline, sitl, latency, "

@@ -99,10 +99,11 @@ def lockstep_rtf(instance: int = BENCH_INSTANCE + 2, rate_hz: float = 50.0) -> d
             "tick_hz": rate_hz, "physics_hz": 1000.0}
 
 
-def bridge_bench() -> dict:
-    """All three numbers; about 15 s of wall time."""
-    return {"step_cost_us": round(step_cost_us(), 2), "telemetry_jitter_ms": telemetry_jitter_ms(),
-            "lockstep_paper_helix": lockstep_rtf()}
+def bridge_bench(instance_base: int = BENCH_INSTANCE) -> dict:
+    """All three numbers, on instances ``instance_base`` .. ``+2``; about 15 s of wall time."""
+    return {"step_cost_us": round(step_cost_us(instance=instance_base), 2),
+            "telemetry_jitter_ms": telemetry_jitter_ms(instance=instance_base + 1),
+            "lockstep_paper_helix": lockstep_rtf(instance=instance_base + 2)}
 
 
 if __name__ == "__main__":

@@ -27,3 +27,33 @@ def test_a_tiny_campaign_reports_its_wall_time() -> None:
 def test_an_unknown_section_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["bench", "--skip", "campaign,nope"]) == 2
     assert "unknown section(s) nope" in capsys.readouterr().err
+
+
+def test_each_figure_is_printed_beside_its_goal(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["bench", "--quick", "--skip", ",".join(SLOW)]) == 0
+    out = capsys.readouterr().out
+    measured = bench.run_benchmarks(quick=True, skip=SLOW)
+    (rasmc,) = [g for g in measured["goals"] if g["figure"] == "controller_step_us.rasmc"]
+    assert rasmc["pass"] == (rasmc["measured"] <= 20.0)
+    lines = {line.split("`")[1]: line for line in out.splitlines() if line.count("`") == 2}
+    assert "<= 20 us" in lines["controller_step_us.rasmc"] and lines["controller_step_us.rasmc"].endswith(
+        ("| pass |", "| **miss** |"))
+    assert "skipped" in lines["sitl_lockstep_rtf"] and ">= 10 x real time" in lines["sitl_lockstep_rtf"]
+    assert ">= 15 x real time" in lines["sitl_lockstep_rtf_f450"]
+
+
+def test_a_miss_is_a_miss() -> None:
+    results = {"controller_step_us": {"rasmc": 25.0}, "sitl_lockstep_rtf": 12.0, "offline_rtf": None}
+    by_figure = {g["figure"]: g for g in bench.goals(results)}
+    assert by_figure["controller_step_us.rasmc"]["pass"] is False
+    assert by_figure["sitl_lockstep_rtf"]["pass"] is True
+    assert by_figure["offline_rtf"]["pass"] is None
+
+
+def test_the_default_instances_are_clear_of_the_tests_and_the_base_is_checked(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    used = range(bench.DEFAULT_INSTANCE_BASE, bench.DEFAULT_INSTANCE_BASE + bench.INSTANCES_USED)
+    # the tests take 1-39; instance N shares a port with N+40 and N-40
+    assert not {n for i in used for n in (i - 40, i, i + 40)} & set(range(1, 40))
+    assert cli.main(["bench", "--instance-base", "395"]) == 2
+    assert "--instance-base 395: expected 0..394" in capsys.readouterr().err
