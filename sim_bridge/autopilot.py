@@ -34,6 +34,7 @@ from rasmc_offboard.controllers.pid import PidAttitude, PidPosition
 from rasmc_offboard.profile import Profile
 from rasmc_offboard.scenario import Scenario
 from rasmc_offboard.types import AttitudeTarget, ControlInput, Reference, VehicleState
+from sim_bridge.home import HOME_ALT_M
 from sim_bridge.mixer import Mixer
 from sim_bridge.modes import Behaviour, Mode, Personality
 from sim_bridge.params import Params
@@ -51,6 +52,8 @@ LANDED_SPEED_MPS = 0.3
 TAKEOFF_DONE_M = 0.15  # within this of the takeoff altitude: takeoff complete
 MIN_THRUST = 0.12  # PX4 MPC_THR_MIN
 TILT_MAX_RAD = math.radians(45.0)  # PX4 MPC_TILTMAX_AIR
+RTL_ALT_ACCEPT_M = 0.3  # Return: altitude reached within this
+RTL_HOME_REACHED_M = 0.5  # Return: over home within this
 
 LANDED_UNDEFINED, ON_GROUND, IN_AIR, TAKEOFF, LANDING = 0, 1, 2, 3, 4
 
@@ -168,6 +171,10 @@ class Autopilot:
         self._stale_hold = False
         self.state = plant.measured_state()
         self.changed = False  # mode or arming changed since the link last looked (extra HEARTBEAT)
+        self.statustexts: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) for the bridge to send
+        self._rtl_phase = "idle"  # PX4 Return: climb, move, descend, hold, land, idle
+        self._rtl_alt = 0.0  # its return altitude above home
+        self._rtl_hold_since = 0.0
 
     # --- time ----------------------------------------------------------------------------
 
@@ -198,6 +205,11 @@ class Autopilot:
 
     # --- events --------------------------------------------------------------------------
 
+    def say(self, severity: int, text: str) -> None:
+        """A STATUSTEXT for every link (and an event): what PX4 or ArduPilot would tell a ground station."""
+        self.statustexts.append((severity, text))
+        self._event(f"said: {text}")
+
     def _event(self, text: str) -> None:
         self.counters.events.append(f"{self.t:.3f} {text}")
         self.changed = True
@@ -212,7 +224,7 @@ class Autopilot:
                               Behaviour.LAND, Behaviour.MANUAL):
             self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
         if mode.behaviour == Behaviour.RETURN:
-            self.hold_ref = Reference(self.home[0], self.home[1], max(st.z, self.ground_z + 2.0), psi=st.psi)
+            self._start_return(st)
         if mode.behaviour == Behaviour.OFFBOARD and self.origin_s is None:
             self.origin_s = self.t
             self._sync_origin()
@@ -274,11 +286,16 @@ class Autopilot:
         return ACCEPTED
 
     def takeoff(self, altitude_m: float | None) -> int:
-        """NAV_TAKEOFF: ``altitude_m`` above home (None: the personality's default)."""
+        """NAV_TAKEOFF: ``altitude_m`` above home (None: the personality's default). PX4 flies the altitude
+        as given (``handlers`` applied PX4's rules: AMSL, default, never down); ArduPilot's default replaces
+        anything below 0.5 m."""
         if not self.armed or self.crashed:
             return TEMPORARILY_REJECTED
-        default = self.params["MIS_TAKEOFF_ALT"] if self.personality.is_px4 else 2.5
-        alt = default if altitude_m is None or not math.isfinite(altitude_m) or altitude_m < 0.5 else altitude_m
+        if self.personality.is_px4:
+            alt = self.params["MIS_TAKEOFF_ALT"] if altitude_m is None or not math.isfinite(altitude_m) else altitude_m
+        else:
+            usable = altitude_m is not None and math.isfinite(altitude_m) and altitude_m >= 0.5
+            alt = altitude_m if usable else 2.5  # type: ignore[assignment]
         if self.personality.is_px4:
             self._enter(self.personality.by_name("AUTO.TAKEOFF"), "takeoff")
         elif self.mode.behaviour != Behaviour.OFFBOARD:
@@ -442,9 +459,7 @@ class Autopilot:
         if b == Behaviour.LAND:
             return self._fly_land(t, st)
         if b == Behaviour.RETURN:
-            if math.hypot(st.x - self.home[0], st.y - self.home[1]) < 0.5:
-                self._enter(self.personality.by_name(self.personality.land_mode), "home reached")
-            return self._fly_position(t, st, self.hold_ref)
+            return self._fly_return(t, st)
         if b == Behaviour.ALTITUDE:
             ref = Reference(st.x, st.y, self.hold_ref.z, psi=self.hold_ref.psi)
             return self._fly_position(t, st, ref, level=True)
@@ -484,6 +499,81 @@ class Autopilot:
                 self.activity = Behaviour.OFFBOARD
                 self._event("takeoff complete (GUIDED)")
             self.hold_ref = Reference(ref.x, ref.y, self._takeoff_alt, psi=ref.psi)  # hold the takeoff altitude
+        return self._fly_position(t, st, self.hold_ref)
+
+    # --- Return (PX4: navigator/rtl.cpp computeReturnAltitude, rtl_direct.cpp) ---------------
+
+    def _return_altitude(self, st: VehicleState) -> float:
+        """PX4's return altitude above home for a multicopter: RTL_RETURN_ALT, lowered near home by the cone
+        (RTL_CONE_ANG, RTL_MIN_DIST, twice the distance inside NAV_ACC_RAD), never below where it is."""
+        p = self.params
+        above = st.z - self.ground_z
+        top = p["RTL_RETURN_ALT"]
+        if p["RTL_CONE_ANG"] <= 0:
+            return max(above, top)
+        dist = math.hypot(st.x - self.home[0], st.y - self.home[1])
+        if dist <= p["NAV_ACC_RAD"]:
+            alt = 2.0 * dist
+        else:
+            alt = top
+            if dist <= p["RTL_MIN_DIST"]:
+                half_angle = math.radians(clamp(p["RTL_CONE_ANG"], 1.0, 89.0))
+                alt = min(dist / math.tan(half_angle), alt)
+            alt = max(alt, 2.0 * p["NAV_ACC_RAD"])
+        return above if alt < above else min(alt, top)
+
+    def _start_return(self, st: VehicleState) -> None:
+        """Return. PX4: climb where it is to the return altitude, fly home at it, descend to RTL_DESCEND_ALT,
+        wait RTL_LAND_DELAY, land; all in AUTO.RTL (disarmed on the ground by COM_DISARM_LAND). Landed: stay.
+        ArduPilot: home at the current altitude (at least 2 m), then LAND."""
+        if not self.personality.is_px4:
+            self.hold_ref = Reference(self.home[0], self.home[1], max(st.z, self.ground_z + 2.0), psi=st.psi)
+            return
+        self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
+        if self.on_ground:
+            self._rtl_phase = "idle"
+            return
+        self._rtl_alt = self._return_altitude(st)
+        self._rtl_phase = "climb" if st.z - self.ground_z < self._rtl_alt - RTL_ALT_ACCEPT_M else "move"
+        home_amsl = HOME_ALT_M + self.ground_z
+        self.say(6, f"Return: start return at {math.ceil(home_amsl + self._rtl_alt)} m "
+                    f"({math.ceil(self._rtl_alt)} m above destination)")
+
+    def _fly_return(self, t: float, st: VehicleState) -> ControlInput:
+        hx, hy = self.home[0], self.home[1]
+        if not self.personality.is_px4:
+            if math.hypot(st.x - hx, st.y - hy) < RTL_HOME_REACHED_M:
+                self._enter(self.personality.by_name(self.personality.land_mode), "home reached")
+            return self._fly_position(t, st, self.hold_ref)
+        top = self.ground_z + self._rtl_alt
+        loiter = self.ground_z + min(self.params["RTL_DESCEND_ALT"], self._rtl_alt)
+        phase = self._rtl_phase
+        if phase == "climb":
+            self.hold_ref = Reference(self.hold_ref.x, self.hold_ref.y, top, psi=self.hold_ref.psi)
+            if abs(st.z - top) < RTL_ALT_ACCEPT_M:
+                phase = "move"
+        if phase == "move":
+            self.hold_ref = Reference(hx, hy, top, psi=self.hold_ref.psi)
+            if math.hypot(st.x - hx, st.y - hy) < RTL_HOME_REACHED_M:
+                phase = "descend"
+        if phase == "descend":
+            self.hold_ref = Reference(hx, hy, min(top, loiter), psi=self.hold_ref.psi)
+            if st.z - loiter < RTL_ALT_ACCEPT_M:
+                phase, self._rtl_hold_since = "hold", self.t
+                if self.params["RTL_LAND_DELAY"] < 0:
+                    self.say(6, "Return: completed, loitering")
+        if phase == "hold" and self.params["RTL_LAND_DELAY"] >= 0 \
+                and self.t - self._rtl_hold_since >= self.params["RTL_LAND_DELAY"]:
+            phase = "land"
+            self.activity = Behaviour.LAND  # the mode stays AUTO.RTL; the vehicle lands as in AUTO.LAND
+            self.hold_ref = Reference(hx, hy, st.z, psi=self.hold_ref.psi)
+            self.say(6, "Return: land at destination")
+            self._event("return: landing")
+        if phase != self._rtl_phase:
+            self._event(f"return: {phase}")
+            self._rtl_phase = phase
+        if phase == "land":
+            return self._fly_land(t, st)
         return self._fly_position(t, st, self.hold_ref)
 
     def _fly_land(self, t: float, st: VehicleState) -> ControlInput:

@@ -30,11 +30,12 @@ from sim_bridge.link_faults import LinkFaults
 from sim_bridge.lockstep import DEFAULT_TIMEOUT_S, TICK_MSG_IDS, Lockstep
 from sim_bridge.modes import PERSONALITIES
 from sim_bridge.plant import make_plant
-from sim_bridge.telemetry import GCS_RATES, ONBOARD_RATES, Streams, Telemetry
+from sim_bridge.telemetry import GCS_RATES, ONBOARD_RATES, Streams, Telemetry, statustext_messages
 
 INNER_HZ_MIN = 250.0  # the issue's floor for the inner loop; PX4 SITL runs its rate loop at 250 Hz
 RESYNC_S = 0.25  # further behind the wall clock than this, pacing gives up catching up
 POLL_MAX_S = 0.05
+GCS_PORT = 14550
 
 
 @dataclass
@@ -49,6 +50,8 @@ class BridgeOptions:
     lockstep_timeout_s: float = DEFAULT_TIMEOUT_S
     status_json: Path | None = None
     gcs: bool = True
+    gcs_port: int = GCS_PORT  # where the GCS link sends (QGroundControl and MAVProxy listen on 14550)
+    bind: str = "127.0.0.1"  # the address both links bind; anything else lets other hosts in
 
 
 def empty_scenario() -> Scenario:
@@ -62,8 +65,9 @@ def api_ports(instance: int) -> tuple[int, int]:
     return 14580 + instance, 14540 + instance
 
 
-def gcs_ports(instance: int) -> tuple[int, int]:
-    return 18570 + instance, 14550
+def gcs_ports(instance: int, gcs_port: int = GCS_PORT) -> tuple[int, int]:
+    """(bound, sent to) of the GCS link, as PX4 SITL: 18570+i and the ground station's port."""
+    return 18570 + instance, gcs_port
 
 
 class Bridge:
@@ -80,10 +84,10 @@ class Bridge:
         self.telemetry = Telemetry(self.ap)
         self.endpoints: list[Endpoint] = []
         try:
-            self.api = Endpoint("api", *api_ports(opts.instance))
+            self.api = Endpoint("api", *api_ports(opts.instance), bind_host=opts.bind)
             self.endpoints.append(self.api)
             if opts.gcs:
-                self.endpoints.append(Endpoint("gcs", *gcs_ports(opts.instance)))
+                self.endpoints.append(Endpoint("gcs", *gcs_ports(opts.instance, opts.gcs_port), bind_host=opts.bind))
         except OSError:
             self.close()
             raise
@@ -98,6 +102,7 @@ class Bridge:
         self._last_wall_heartbeat = -math.inf
         self._answer_seen = False
         self.overruns = 0
+        self._statustext_id = 0
         self.on_status: Callable[[], None] | None = None
         self._should_stop: Callable[[], bool] = lambda: False
         self._last_status = time.perf_counter()
@@ -172,6 +177,17 @@ class Bridge:
             ap.changed = False
             for ep in self.endpoints:
                 self._send(ep, self.telemetry.heartbeat())
+        self._send_statustexts()
+
+    def _send_statustexts(self) -> None:
+        """What the autopilot said (refusals, takeoff and Return notices), on every link."""
+        texts = self.ap.statustexts
+        while texts:
+            severity, text = texts.pop(0)
+            self._statustext_id = self._statustext_id % 65535 + 1
+            for msg in statustext_messages(severity, text, self._statustext_id):
+                for ep in self.endpoints:
+                    self._send(ep, msg)
 
     def _streams_due(self, step: int) -> None:
         state = None
@@ -271,6 +287,7 @@ class Bridge:
         for ep in ready:
             for msg, addr in ep.receive():
                 self.handlers.handle(msg, ep, addr)
+        self._send_statustexts()
 
     def _periodic(self) -> None:
         now = time.perf_counter()

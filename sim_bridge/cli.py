@@ -1,19 +1,21 @@
 """``rasmc-sim-bridge`` / ``python -m sim_bridge``: the paper's plant behind a PX4-SITL-like endpoint.
 
 Bad options or config print one clear error and exit 2; SIGINT and SIGTERM stop the loop
-cleanly (status written, sockets closed, exit 0).
+cleanly (status written, sockets closed, exit 0). Both links bind the loopback unless ``--bind``
+names another address (with a warning); ``--gcs-port`` moves the ground station's port.
 """
 
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import math
 import signal
 import sys
 from pathlib import Path
 
 from rasmc_offboard.config import ConfigError, InputError
-from sim_bridge.bridge import Bridge, BridgeOptions, api_ports, gcs_ports
+from sim_bridge.bridge import GCS_PORT, Bridge, BridgeOptions, api_ports, gcs_ports
 from sim_bridge.lockstep import DEFAULT_TIMEOUT_S
 from sim_bridge.status import status, summary_line, write_status
 
@@ -38,6 +40,23 @@ def _instance(text: str) -> int:
     return value
 
 
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a UDP port 1..65535, got {value}")
+    return value
+
+
+def _ipv4(text: str) -> str:
+    try:
+        return str(ipaddress.IPv4Address(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an IPv4 address (127.0.0.1, 0.0.0.0), got {text!r}") from None
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rasmc-sim-bridge", description=__doc__.splitlines()[0])
     p.add_argument("--plant", choices=("paper", "f450"), default="paper", help="plant model (default paper)")
@@ -54,7 +73,12 @@ def parser() -> argparse.ArgumentParser:
     clock.add_argument("--speed", type=_positive, metavar="X", help="pace at X times real time")
     p.add_argument("--lockstep-timeout", type=_positive, default=DEFAULT_TIMEOUT_S, metavar="S",
                    help=f"wall seconds to wait for a lockstep answer (default {DEFAULT_TIMEOUT_S})")
-    p.add_argument("--no-gcs", action="store_true", help="no GCS link (port 14550)")
+    p.add_argument("--no-gcs", action="store_true", help="no GCS link")
+    p.add_argument("--gcs-port", type=_port, default=GCS_PORT, metavar="PORT",
+                   help=f"UDP port the GCS link sends to (default {GCS_PORT}, where QGroundControl listens)")
+    p.add_argument("--bind", type=_ipv4, default="127.0.0.1", metavar="ADDR",
+                   help="address both links bind (default 127.0.0.1, this machine only); another address, e.g. "
+                        "0.0.0.0, lets ground stations on other hosts connect by sending to the bridge first")
     p.add_argument("--status-json", type=Path, metavar="FILE", help="write counters and vehicle state here")
     return p
 
@@ -65,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     opts = BridgeOptions(plant=args.plant, scenario=args.scenario, config=args.config, instance=args.instance,
                          autopilot=args.autopilot, time_mode=time_mode, speed=args.speed or 1.0,
                          lockstep_timeout_s=args.lockstep_timeout, status_json=args.status_json,
-                         gcs=not args.no_gcs)
+                         gcs=not args.no_gcs, gcs_port=args.gcs_port, bind=args.bind)
     try:
         bridge = Bridge(opts)
     except (ConfigError, InputError, OSError) as exc:
@@ -82,9 +106,13 @@ def main(argv: list[str] | None = None) -> int:
     if opts.status_json is not None:
         path = opts.status_json
         bridge.on_status = lambda: write_status(path, status(bridge))
+    if not ipaddress.IPv4Address(opts.bind).is_loopback:
+        print(f"rasmc-sim-bridge: warning: bound to {opts.bind}, not the loopback: any host that can reach this "
+              "machine can command the simulated vehicle", file=sys.stderr, flush=True)
     bound, sent = api_ports(opts.instance)
-    gcs = f"; gcs udp {gcs_ports(opts.instance)[0]} -> 14550" if opts.gcs else ""
-    print(f"rasmc-sim-bridge ready: {opts.autopilot} {opts.plant} {time_mode}; api udp 127.0.0.1:{bound} -> "
+    gcs_bound, gcs_sent = gcs_ports(opts.instance, opts.gcs_port)
+    gcs = f"; gcs udp {opts.bind}:{gcs_bound} -> 127.0.0.1:{gcs_sent}" if opts.gcs else ""
+    print(f"rasmc-sim-bridge ready: {opts.autopilot} {opts.plant} {time_mode}; api udp {opts.bind}:{bound} -> "
           f"127.0.0.1:{sent}{gcs}", flush=True)
     try:
         bridge.run(lambda: stop)

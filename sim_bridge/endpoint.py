@@ -5,8 +5,10 @@ PX4 SITL instance ``i`` has an API ("onboard") link bound to ``14580+i`` that se
 streams to that default address and to every peer it has heard a valid frame from in the
 last ``PEER_TIMEOUT_S`` (so ``udpout`` clients work too, and several clients at once).
 
-Sockets are bound to the loopback interface and only loopback peers are ever learned: the
-bridge is a simulator and never sends anywhere else.
+By default sockets are bound to the loopback interface and only loopback peers are ever
+learned: the bridge is a simulator and sends nowhere else. Bound to another address (asked
+for explicitly, ``rasmc-sim-bridge --bind``), an endpoint also learns peers from other hosts,
+so a ground station elsewhere on the network can connect by sending first.
 
 Every datagram is parsed on its own (a frame cut short at the end of a datagram is counted
 as truncated, never glued to the next datagram): good frames are returned, bad prefixes,
@@ -16,6 +18,7 @@ dialect does not know as ``unknown``. Nothing a peer sends can raise out of ``re
 
 from __future__ import annotations
 
+import ipaddress
 import socket
 import time
 from dataclasses import dataclass
@@ -40,15 +43,17 @@ class LinkCounters:
 class Endpoint:
     """One UDP socket speaking MAVLink 2 as system 1, component 1 (the autopilot)."""
 
-    def __init__(self, name: str, bind_port: int, default_port: int, *, sysid: int = 1, compid: int = 1) -> None:
+    def __init__(self, name: str, bind_port: int, default_port: int, *, sysid: int = 1, compid: int = 1,
+                 bind_host: str = "127.0.0.1") -> None:
         self.name = name
+        self.remote_peers = not ipaddress.ip_address(bind_host).is_loopback  # bound beyond it on purpose
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         try:
-            self.sock.bind(("127.0.0.1", bind_port))
+            self.sock.bind((bind_host, bind_port))
         except OSError as exc:
             self.sock.close()
-            raise OSError(f"{name} link: cannot bind UDP 127.0.0.1:{bind_port}: {exc.strerror}") from exc
+            raise OSError(f"{name} link: cannot bind UDP {bind_host}:{bind_port}: {exc.strerror}") from exc
         self.sock.setblocking(False)
         self.default_peer = ("127.0.0.1", default_port)
         self.peers: dict[tuple[str, int], float] = {}
@@ -77,7 +82,7 @@ class Endpoint:
     def send_frame(self, frame: bytes, to: tuple[str, int] | None = None) -> None:
         """Send an encoded frame to one peer, or to all of them."""
         for dest in (to,) if to is not None else self.destinations():
-            if dest[0] not in LOOPBACK:
+            if dest[0] not in LOOPBACK and not self.remote_peers:
                 continue
             try:
                 self.sock.sendto(frame, dest)
@@ -98,7 +103,7 @@ class Endpoint:
                 continue
             self.counters.datagrams_in += 1
             good = self._parse(data)
-            if good and addr[0] in LOOPBACK:
+            if good and (addr[0] in LOOPBACK or self.remote_peers):
                 self.peers[(addr[0], addr[1])] = time.monotonic()
             out.extend((m, (addr[0], addr[1])) for m in good)
 

@@ -5,6 +5,11 @@ for another system gets FAILED, one for another component of ours is left to tha
 (none exists, so nobody answers, as on a real vehicle). Setpoints are converted from NED/FRD
 with ``rasmc_offboard.frames`` and checked: any non-finite field, a zero quaternion, an
 unsupported frame or type mask is counted and dropped, and is no proof of life.
+
+Every refusal is also explained in a STATUSTEXT (``refusals.py``), as PX4 and ArduPilot do for a
+ground station. The mission protocol holds no mission: a list request is answered with an empty
+list (MISSION_COUNT 0), an empty upload or a clear with MISSION_ACK ACCEPTED, and a real upload
+with MISSION_ACK UNSUPPORTED and a STATUSTEXT saying so, so no ground station waits for ever.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from rasmc_offboard import frames
 from rasmc_offboard.types import Reference
 from sim_bridge import autopilot as ap_mod
+from sim_bridge import refusals
 from sim_bridge.autopilot import Autopilot, Setpoint
 from sim_bridge.endpoint import Endpoint
 from sim_bridge.lockstep import USER_1, Lockstep
@@ -26,6 +32,7 @@ from sim_bridge.telemetry import HOME_ALT_M, Streams, Telemetry
 
 SYSID, COMPID = 1, 1
 ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
+SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_INFO = 2, 4, 6
 
 # SET_ATTITUDE_TARGET type_mask bits (set = ignore)
 ATT_IGNORE_RATES = 0b111
@@ -77,6 +84,12 @@ class Handlers:
             "TIMESYNC": self._timesync,
             "PING": self._ping,
             "HEARTBEAT": lambda *_: None,
+            "MISSION_REQUEST_LIST": self._mission_request_list,
+            "MISSION_COUNT": self._mission_count,
+            "MISSION_CLEAR_ALL": self._mission_clear_all,
+            "MISSION_REQUEST_INT": self._mission_request_item,
+            "MISSION_REQUEST": self._mission_request_item,
+            "MISSION_ACK": lambda *_: None,
         }
 
     def handle(self, msg: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int]) -> None:
@@ -108,8 +121,12 @@ class Handlers:
         else:
             try:
                 result = self._run_command(m.command, p, m, ep, addr)
+                why = self._refusal(m.command, p, result) if result != ACCEPTED else None
             except (ValueError, OverflowError):  # e.g. int() of a huge or NaN parameter
                 result = DENIED
+                why = f"Command {refusals.command_name(m.command)} denied: a parameter is out of range"
+            if why is not None:
+                self.ap.say(SEVERITY_WARNING if result == UNSUPPORTED else SEVERITY_CRITICAL, why)
         if result != ACCEPTED:
             self.counters.commands_rejected += 1
         ack = mavlink.MAVLink_command_ack_message(m.command, result, 0, 0, m.get_srcSystem(), m.get_srcComponent())
@@ -118,6 +135,25 @@ class Handlers:
             self._send(ep, self.tel.builders[int(p[0])](self.ap.state), addr)
         if result == ACCEPTED and m.command == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             self._send(ep, self.tel.autopilot_version(), addr)
+
+    def _refusal(self, cmd: int, p: tuple[float, ...], result: int) -> str | None:
+        """The STATUSTEXT explaining a refused command (None for the lockstep probe, a private protocol)."""
+        ap = self.ap
+        if cmd == USER_1:
+            return None
+        if cmd == mavlink.MAV_CMD_DO_SET_MODE:
+            return refusals.mode_refusal(ap, ap.personality.from_set_mode(p[0], p[1], p[2]), p)
+        if cmd == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            return refusals.mode_refusal(ap, ap.personality.by_name(ap.personality.return_mode), p)
+        if cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+            return refusals.arm_refusal(ap, p[0] >= 0.5)
+        if cmd == mavlink.MAV_CMD_NAV_TAKEOFF:
+            return refusals.takeoff_refusal(ap)
+        if cmd == mavlink.MAV_CMD_INJECT_FAILURE:
+            return refusals.failure_refusal(ap, result)
+        if cmd in (mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAV_CMD_REQUEST_MESSAGE):
+            return f"{refusals.command_name(cmd)}: message {p[0]:g} is not available here"
+        return refusals.generic(ap, cmd, result)
 
     def _run_command(self, cmd: int, p: tuple[float, ...], m: mavlink.MAVLink_message, ep: Endpoint,
                      addr: tuple[str, int]) -> int:
@@ -129,10 +165,7 @@ class Handlers:
             force = p[1] == ap_mod.FORCE_MAGIC  # MAVSDK leaves unused params NaN
             return ap.arm(force) if p[0] >= 0.5 else ap.disarm(force)
         if cmd == mavlink.MAV_CMD_NAV_TAKEOFF:
-            alt = p[6]
-            if ap.personality.is_px4 and math.isfinite(alt):
-                alt -= HOME_ALT_M  # PX4 reads param7 as AMSL
-            return ap.takeoff(alt if math.isfinite(alt) else None)
+            return self._takeoff(p[6])
         if cmd == mavlink.MAV_CMD_NAV_LAND:
             return ap.land()
         if cmd == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
@@ -156,6 +189,31 @@ class Handlers:
                 self.lockstep.detach()
             return ACCEPTED if self.lockstep.enabled else UNSUPPORTED
         return UNSUPPORTED
+
+    def _takeoff(self, param7: float) -> int:
+        """NAV_TAKEOFF. PX4 (navigator/takeoff.cpp) reads param7 as AMSL altitude; NaN means the current
+        altitude + MIS_TAKEOFF_ALT; a target below the vehicle is raised to where it is (no descent). Both
+        are said in STATUSTEXT. ArduPilot reads param7 above home."""
+        ap = self.ap
+        if not ap.personality.is_px4:
+            return ap.takeoff(param7 if math.isfinite(param7) else None)
+        home_amsl = HOME_ALT_M + ap.ground_z
+        now_above_home = ap.state.z - ap.ground_z
+        notes: list[tuple[int, str]] = []
+        if math.isfinite(param7):
+            above_home = param7 - home_amsl
+        else:
+            default = ap.params["MIS_TAKEOFF_ALT"]
+            above_home = now_above_home + default
+            notes.append((SEVERITY_INFO, f"Using default takeoff altitude: {default:.1f} m"))
+        if above_home < now_above_home:
+            above_home = now_above_home
+            notes.append((SEVERITY_CRITICAL, "Already higher than takeoff altitude"))
+        result = ap.takeoff(above_home)
+        if result == ACCEPTED:
+            for severity, text in notes:
+                ap.say(severity, text)
+        return result
 
     def _set_mode_msg(self, m: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int]) -> None:
         """The deprecated SET_MODE message: no ACK on the wire, the HEARTBEAT shows the result."""
@@ -329,6 +387,34 @@ class Handlers:
         # PX4 and ArduPilot answer every PARAM_SET with the (possibly unchanged) value, on all links.
         msg = self._param_value(name)
         self._send(ep, msg)
+
+    # --- missions: none is held ----------------------------------------------------------
+
+    def _mission_ack(self, m: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int], result: int) -> None:
+        ack = mavlink.MAVLink_mission_ack_message(m.get_srcSystem(), m.get_srcComponent(), result, m.mission_type)
+        self._send(ep, ack, addr)
+
+    def _mission_request_list(self, m: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int]) -> None:
+        if self._for_us(m):
+            count = mavlink.MAVLink_mission_count_message(m.get_srcSystem(), m.get_srcComponent(), 0, m.mission_type)
+            self._send(ep, count, addr)
+
+    def _mission_count(self, m: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int]) -> None:
+        if not self._for_us(m):
+            return
+        if m.count == 0:
+            self._mission_ack(m, ep, addr, mavlink.MAV_MISSION_ACCEPTED)
+            return
+        self.ap.say(SEVERITY_CRITICAL, "Mission upload refused: the simulator flies no missions")
+        self._mission_ack(m, ep, addr, mavlink.MAV_MISSION_UNSUPPORTED)
+
+    def _mission_clear_all(self, m: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int]) -> None:
+        if self._for_us(m):
+            self._mission_ack(m, ep, addr, mavlink.MAV_MISSION_ACCEPTED)
+
+    def _mission_request_item(self, m: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int]) -> None:
+        if self._for_us(m):  # there is no item to give
+            self._mission_ack(m, ep, addr, mavlink.MAV_MISSION_INVALID_SEQUENCE)
 
     # --- time ----------------------------------------------------------------------------
 

@@ -36,15 +36,15 @@ class BridgeProcess:
         sel.register(self.proc.stdout, selectors.EVENT_READ)  # type: ignore[arg-type]
         deadline = started + self.ready_timeout_s
         try:
-            while True:
+            # Line by line, each read only after select: a readline() could buffer the next line too, and
+            # select would not wake for it.
+            while not any(line.startswith(READY_PREFIX) for line in self.output):
                 if not sel.select(timeout=max(0.0, deadline - time.perf_counter())):
                     raise TimeoutError(f"bridge not ready after {self.ready_timeout_s} s: {self.output}")
-                line = self.proc.stdout.readline()  # type: ignore[union-attr]
+                line = self._read_line()
                 if not line:
                     raise RuntimeError(f"bridge exited ({self.proc.wait()}): {''.join(self.output)}")
                 self.output.append(line)
-                if line.startswith(READY_PREFIX):
-                    break
         except BaseException:
             self.stop()
             raise
@@ -52,6 +52,17 @@ class BridgeProcess:
             sel.close()
         self.startup_s = time.perf_counter() - started
         return self
+
+    def _read_line(self) -> str:
+        """One line straight from the pipe (bytes up to a newline; '' at end of file), no buffering ahead."""
+        fd = self.proc.stdout.fileno()  # type: ignore[union-attr]
+        data = bytearray()
+        while not data.endswith(b"\n"):
+            byte = os.read(fd, 1)
+            if not byte:
+                break
+            data += byte
+        return data.decode(errors="replace")
 
     def stop(self) -> int | None:
         proc = self.proc

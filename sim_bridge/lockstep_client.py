@@ -44,7 +44,8 @@ class LockstepClient:
         self.timeout_s = timeout_s
         self.heartbeat: mavlink.MAVLink_heartbeat_message | None = None
         self.landed_state = 0
-        self.statustext: list[str] = []
+        self.statustext: list[str] = []  # every STATUSTEXT so far, chunks joined
+        self._chunks: dict[int, str] = {}
         self._position: mavlink.MAVLink_message | None = None
         self._pending_tick: mavlink.MAVLink_message | None = None  # a tick that arrived during command()
 
@@ -66,7 +67,17 @@ class LockstepClient:
             self.landed_state = msg.landed_state
         elif kind == "LOCAL_POSITION_NED":
             self._position = msg
+        elif kind == "STATUSTEXT":
+            self._statustext(msg)
         return msg
+
+    def _statustext(self, msg: mavlink.MAVLink_statustext_message) -> None:
+        """A text, or a chunk of one (MAVLink 2: a shared ``id``; the last chunk is shorter than 50)."""
+        text = self._chunks.pop(msg.id, "") + msg.text
+        if msg.id != 0 and len(msg.text) == 50:
+            self._chunks[msg.id] = text
+        else:
+            self.statustext.append(text)
 
     def wait_heartbeat(self) -> mavlink.MAVLink_heartbeat_message:
         while self.heartbeat is None:

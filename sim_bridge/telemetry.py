@@ -18,8 +18,8 @@ from pymavlink.dialects.v20 import common as mavlink
 from rasmc_offboard import frames
 from rasmc_offboard.types import VehicleState
 from sim_bridge.autopilot import Autopilot
+from sim_bridge.home import HOME_ALT_M, HOME_LAT_DEG, HOME_LON_DEG
 
-HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M = 47.397742, 8.545594, 488.0
 EARTH_RADIUS_M = 6378137.0
 
 # msg id -> rate in Hz (PX4 mavlink_main.cpp "onboard" and "normal" modes, as in mavlink.md)
@@ -217,3 +217,20 @@ class Streams:
 
     def next_step(self) -> int | None:
         return min(self.next_due.values(), default=None)
+
+
+STATUSTEXT_CHUNK = 50  # characters per STATUSTEXT; longer texts go in chunks sharing an id (MAVLink 2)
+
+
+def statustext_messages(severity: int, text: str, text_id: int) -> list[mavlink.MAVLink_statustext_message]:
+    """One STATUSTEXT, or for a text over 50 characters its chunks (``id`` ``text_id``, ``chunk_seq`` 0..).
+
+    A receiver knows the last chunk by its NUL (shorter than 50), so a text filling its last chunk exactly
+    ends with an empty chunk."""
+    raw = text.encode("ascii", "replace")
+    if len(raw) <= STATUSTEXT_CHUNK:
+        return [mavlink.MAVLink_statustext_message(severity, raw, 0, 0)]
+    chunks = [raw[i:i + STATUSTEXT_CHUNK] for i in range(0, len(raw), STATUSTEXT_CHUNK)]
+    if len(chunks[-1]) == STATUSTEXT_CHUNK:
+        chunks.append(b"")
+    return [mavlink.MAVLink_statustext_message(severity, chunk, text_id, seq) for seq, chunk in enumerate(chunks)]
