@@ -22,8 +22,11 @@ quaternion is renormalised after every step.
   (so that ``kx, ky, kz`` mean what they mean in paper Eq. 20), plus the scenario's ``d_i``
   as accelerations; the rotational ``d_phi, d_theta, d_psi`` are added to ``p', q', r'``.
 
-The stepping is written out in pure-Python scalars (no NumPy on 17-element vectors, no
-compiled kernel); ``rasmc-offboard bench`` (``plant_step_us``) measures what a step costs.
+The stepping kernel is compiled with Numba, as the paper plant's: in pure Python a step cost
+22-29 us, which held lockstep SITL of the F450 scenarios near real time. The kernel is the
+pure-Python stepping written out once more in scalars (``tests/f450_reference.py`` keeps that
+version, and a test holds the two to 1e-12); only the wind, which draws from NumPy's generator,
+is sampled in Python, once per step and only when there is wind.
 """
 
 from __future__ import annotations
@@ -31,12 +34,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from rasmc_offboard.frames import euler_from_quat
 from rasmc_offboard.plant_params import F450Params
 from rasmc_offboard.scenario import MotorFault, Scenario, Wind
 from rasmc_offboard.types import ControlInput, VehicleState
-from sim_bridge.mixer import Mixer
+from sim_bridge.mixer import ALPHA_TOL, Mixer
+from sim_bridge.paper_plant import _forcing
 from sim_bridge.perturbations import Perturbations
 from sim_bridge.wind import WindField
 
@@ -45,6 +50,9 @@ AXES = ("x", "y", "z", "phi", "theta", "psi")
 # Per-motor fault effect: (thrust scale, thrust offset N, speed-command gain, lag on?)
 Effect = tuple[float, float, float, bool]
 HEALTHY: Effect = (1.0, 0.0, 1.0, True)
+
+
+FAULT_KINDS = {"loss": 0.0, "bias": 1.0, "stuck": 2.0, "off": 3.0}
 
 
 def _motor_effects(faults: list[MotorFault], ts: float | None) -> tuple[Effect, ...]:
@@ -68,20 +76,250 @@ def _motor_effects(faults: list[MotorFault], ts: float | None) -> tuple[Effect, 
     return tuple(effects)
 
 
+def _fault_rows(faults: list[MotorFault]) -> np.ndarray:
+    """Motor faults for the kernel: ``start, end (inf when open), motor, kind, effectiveness, bias_n``."""
+    rows = [[f.start_s, math.inf if f.end_s is None else f.end_s, float(f.motor), FAULT_KINDS[f.kind],
+             f.effectiveness, f.bias_n] for f in faults]
+    return np.asarray(rows, dtype=float).reshape(-1, 6)
+
+
+@njit(cache=True)
+def _effects_at(rows: np.ndarray, ts: float, b: float, lag: float, out: np.ndarray) -> None:
+    """``_motor_effects`` compiled: per motor ``(b scale, thrust offset, speed gain, lag)`` at scenario
+    time ``ts`` (NaN: before the origin, all healthy)."""
+    for i in range(4):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = 1.0, 0.0, 1.0, 1.0
+    if not math.isnan(ts):
+        for row in rows:
+            if not (ts >= row[0] and ts < row[1]):
+                continue
+            i = int(row[2]) - 1
+            kind = row[3]
+            if kind == 0.0:
+                out[i, 0] *= row[4]
+            elif kind == 1.0:
+                out[i, 1] += row[5]
+            elif kind == 2.0:
+                out[i, 3] = 0.0
+            else:
+                out[i, 0], out[i, 1], out[i, 2] = 0.0, 0.0, 0.0
+    for i in range(4):
+        out[i, 0] = out[i, 0] * b
+        out[i, 3] = lag if out[i, 3] != 0.0 else 0.0
+
+
+@njit(cache=True)
+def _yaw_share(share: float, d: np.ndarray, e: np.ndarray, lo: float, hi: float) -> float:
+    """``Mixer._yaw_share`` compiled; NaN for None."""
+    a_lo, a_hi = 0.0, 1.0
+    for i in range(4):
+        f = share + d[i]
+        ei = e[i]
+        if ei > 0.0:
+            a_lo, a_hi = max(a_lo, (lo - f) / ei), min(a_hi, (hi - f) / ei)
+        elif ei < 0.0:
+            a_lo, a_hi = max(a_lo, (hi - f) / ei), min(a_hi, (lo - f) / ei)
+        elif not (lo <= f <= hi):
+            return math.nan
+    return a_hi if a_lo <= a_hi + ALPHA_TOL else math.nan
+
+
+@njit(cache=True)
+def _speed_commands(u: np.ndarray, inv: np.ndarray, lo: float, hi: float, ib: float, out: np.ndarray) -> None:
+    """``Mixer.allocate`` then ``sqrt(F / b)`` per rotor, compiled (the same operations in the same order)."""
+    roll, pitch, yaw = u[1], u[2], u[3]
+    d = np.empty(4)
+    e = np.empty(4)
+    for i in range(4):
+        d[i] = inv[i, 1] * roll + inv[i, 2] * pitch
+        e[i] = inv[i, 3] * yaw
+    share = inv[0, 0] * u[0]
+    alpha = _yaw_share(share, d, e, lo, hi)
+    if math.isnan(alpha):
+        low, high = d.min(), d.max()
+        if high - low > hi - lo:
+            scale = (hi - lo) / (high - low)
+            for i in range(4):
+                d[i] = d[i] * scale
+            share = lo - low * scale
+        else:
+            share = min(max(share, lo - low), hi - high)
+        alpha = _yaw_share(share, d, e, lo, hi)
+        if math.isnan(alpha):
+            alpha = 0.0
+    for i in range(4):
+        f = share + d[i] + alpha * e[i]
+        out[i] = math.sqrt(f * ib) if f > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _deriv(c: np.ndarray, dacc: np.ndarray, fx: np.ndarray, k: np.ndarray, wind: tuple[float, float, float],
+           vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float, p_: float, q: float,
+           r: float, w1: float, w2: float, w3: float, w4: float, out: np.ndarray) -> None:
+    """The 14 derivatives (velocity, quaternion, body rates, rotor speeds) of ``F450Plant``'s model.
+
+    ``c`` rotor speed commands, ``dacc`` the scenario's d_i, ``fx`` per-motor fault effects, ``k`` the
+    constants of ``F450Plant._constants``."""
+    im, iix, iiy, iiz, jx, jy, jz, cx, cy, cz, kq, k1, k2, k3, g = k[0:15]
+    f1 = fx[0, 0] * w1 * w1 + fx[0, 1]
+    f2 = fx[1, 0] * w2 * w2 + fx[1, 1]
+    f3 = fx[2, 0] * w3 * w3 + fx[2, 1]
+    f4 = fx[3, 0] * w4 * w4 + fx[3, 1]
+    if f1 < 0.0:
+        f1 = 0.0
+    if f2 < 0.0:
+        f2 = 0.0
+    if f3 < 0.0:
+        f3 = 0.0
+    if f4 < 0.0:
+        f4 = 0.0
+    a = (f1 + f2 + f3 + f4) * im
+    ux, uy, uz = vx - wind[0], vy - wind[1], vz - wind[2]
+    quad = kq * math.sqrt(ux * ux + uy * uy + uz * uz) * im
+    out[0] = 2.0 * (qx * qz + qw * qy) * a - (cx + quad) * ux + dacc[0]
+    out[1] = 2.0 * (qy * qz - qw * qx) * a - (cy + quad) * uy + dacc[1]
+    out[2] = (qw * qw - qx * qx - qy * qy + qz * qz) * a - (cz + quad) * uz - g + dacc[2]
+    out[3] = -0.5 * (qx * p_ + qy * q + qz * r)
+    out[4] = 0.5 * (qw * p_ + qy * r - qz * q)
+    out[5] = 0.5 * (qw * q + qz * p_ - qx * r)
+    out[6] = 0.5 * (qw * r + qx * q - qy * p_)
+    out[7] = (jx * q * r + k[15] * f1 + k[16] * f2 + k[17] * f3 + k[18] * f4 - k1 * p_) * iix + dacc[3]
+    out[8] = (jy * p_ * r + k[19] * f1 + k[20] * f2 + k[21] * f3 + k[22] * f4 - k2 * q) * iiy + dacc[4]
+    out[9] = (jz * p_ * q + k[23] * f1 + k[24] * f2 + k[25] * f3 + k[26] * f4 - k3 * r) * iiz + dacc[5]
+    out[10] = fx[0, 3] * (fx[0, 2] * c[0] - w1)
+    out[11] = fx[1, 3] * (fx[1, 2] * c[1] - w2)
+    out[12] = fx[2, 3] * (fx[2, 2] * c[2] - w3)
+    out[13] = fx[3, 3] * (fx[3, 2] * c[3] - w4)
+
+
+@njit(cache=True)
+def _stage_forcing(t: float, u: np.ndarray, origin: float, dist: np.ndarray, faults: np.ndarray,
+                   inv: np.ndarray, mix: np.ndarray, speeds: np.ndarray, accel: np.ndarray) -> None:
+    """Rotor speed commands for the faulted ``U`` (paper Eq. 19) and the d_i at plant time ``t``."""
+    applied = np.empty(4)
+    _forcing(t, u, origin, dist, faults, applied, accel)
+    _speed_commands(applied, inv, mix[0], mix[1], mix[2], speeds)
+
+
+@njit(cache=True)
+def _advance(s: np.ndarray, n0: int, h: float, steps: int, u: np.ndarray, k: np.ndarray, inv: np.ndarray,
+             mix: np.ndarray, origin: float, dist: np.ndarray, faults: np.ndarray, motor_rows: np.ndarray,
+             winds: np.ndarray, effects: np.ndarray, lumped_max: np.ndarray) -> None:
+    """RK4 for ``steps`` steps in place on ``s`` (17 states), as ``tests/f450_reference.py`` steps them.
+
+    ``winds`` holds each step's wind (zero rows when calm); ``effects`` carries the motor fault effects
+    in and out; ``lumped_max`` the largest lumped disturbance per axis."""
+    b, lag = mix[3], k[15 + 12]
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    im, iix, iiy, iiz, jx, jy, jz, cx, cy, cz = k[0:10]
+    g = k[14]
+    ua, up, uq, ur = u[0] * im, u[1] * iix, u[2] * iiy, u[3] * iiz
+    gx, gy, gz = jx * iix, jy * iiy, jz * iiz
+    rx, ry, rz = k[11] * iix, k[12] * iiy, k[13] * iiz
+    ca, cb, cc = np.empty(4), np.empty(4), np.empty(4)
+    da, db, dc = np.empty(6), np.empty(6), np.empty(6)
+    k1, k2, k3, k4 = np.empty(14), np.empty(14), np.empty(14), np.empty(14)
+    constant = dist.shape[0] == 0 and faults.shape[0] == 0
+    if constant:
+        _stage_forcing(n0 * h, u, origin, dist, faults, inv, mix, ca, da)
+        cb[:], cc[:], db[:], dc[:] = ca, ca, da, da
+    x, y, z, vx, vy, vz, qw, qx, qy, qz, p_, q, r, w1, w2, w3, w4 = s
+    for i in range(steps):
+        t = (n0 + i) * h
+        ts = t - origin  # NaN before the origin
+        wind = (winds[i, 0], winds[i, 1], winds[i, 2])
+        if motor_rows.shape[0]:
+            _effects_at(motor_rows, ts, b, lag, effects)
+        if not constant:  # the end of one step is the start of the next
+            if i:
+                ca[:], da[:] = cc, dc
+            else:
+                _stage_forcing(t, u, origin, dist, faults, inv, mix, ca, da)
+            _stage_forcing(t + h2, u, origin, dist, faults, inv, mix, cb, db)
+            _stage_forcing(t + h, u, origin, dist, faults, inv, mix, cc, dc)
+        _deriv(ca, da, effects, k, wind, vx, vy, vz, qw, qx, qy, qz, p_, q, r, w1, w2, w3, w4, k1)
+        v2x, v2y, v2z = vx + h2 * k1[0], vy + h2 * k1[1], vz + h2 * k1[2]
+        _deriv(cb, db, effects, k, wind, v2x, v2y, v2z, qw + h2 * k1[3], qx + h2 * k1[4], qy + h2 * k1[5],
+               qz + h2 * k1[6], p_ + h2 * k1[7], q + h2 * k1[8], r + h2 * k1[9],
+               w1 + h2 * k1[10], w2 + h2 * k1[11], w3 + h2 * k1[12], w4 + h2 * k1[13], k2)
+        v3x, v3y, v3z = vx + h2 * k2[0], vy + h2 * k2[1], vz + h2 * k2[2]
+        _deriv(cb, db, effects, k, wind, v3x, v3y, v3z, qw + h2 * k2[3], qx + h2 * k2[4], qy + h2 * k2[5],
+               qz + h2 * k2[6], p_ + h2 * k2[7], q + h2 * k2[8], r + h2 * k2[9],
+               w1 + h2 * k2[10], w2 + h2 * k2[11], w3 + h2 * k2[12], w4 + h2 * k2[13], k3)
+        v4x, v4y, v4z = vx + h * k3[0], vy + h * k3[1], vz + h * k3[2]
+        _deriv(cc, dc, effects, k, wind, v4x, v4y, v4z, qw + h * k3[3], qx + h * k3[4], qy + h * k3[5],
+               qz + h * k3[6], p_ + h * k3[7], q + h * k3[8], r + h * k3[9],
+               w1 + h * k3[10], w2 + h * k3[11], w3 + h * k3[12], w4 + h * k3[13], k4)
+        # Lumped disturbance at the step start: true acceleration minus paper Eq. 20's for the command.
+        lumped_max[0] = max(lumped_max[0], abs(k1[0] - 2.0 * (qx * qz + qw * qy) * ua + cx * vx))
+        lumped_max[1] = max(lumped_max[1], abs(k1[1] - 2.0 * (qy * qz - qw * qx) * ua + cy * vy))
+        lumped_max[2] = max(lumped_max[2], abs(k1[2] - (qw * qw - qx * qx - qy * qy + qz * qz) * ua + g + cz * vz))
+        lumped_max[3] = max(lumped_max[3], abs(k1[7] - gx * q * r - up + rx * p_))
+        lumped_max[4] = max(lumped_max[4], abs(k1[8] - gy * p_ * r - uq + ry * q))
+        lumped_max[5] = max(lumped_max[5], abs(k1[9] - gz * p_ * q - ur + rz * r))
+        x += h6 * (vx + 2.0 * (v2x + v3x) + v4x)
+        y += h6 * (vy + 2.0 * (v2y + v3y) + v4y)
+        z += h6 * (vz + 2.0 * (v2z + v3z) + v4z)
+        vx += h6 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
+        vy += h6 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
+        vz += h6 * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
+        qw += h6 * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
+        qx += h6 * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
+        qy += h6 * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5])
+        qz += h6 * (k1[6] + 2.0 * (k2[6] + k3[6]) + k4[6])
+        norm = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        qw, qx, qy, qz = qw * norm, qx * norm, qy * norm, qz * norm
+        p_ += h6 * (k1[7] + 2.0 * (k2[7] + k3[7]) + k4[7])
+        q += h6 * (k1[8] + 2.0 * (k2[8] + k3[8]) + k4[8])
+        r += h6 * (k1[9] + 2.0 * (k2[9] + k3[9]) + k4[9])
+        w1 += h6 * (k1[10] + 2.0 * (k2[10] + k3[10]) + k4[10])
+        w2 += h6 * (k1[11] + 2.0 * (k2[11] + k3[11]) + k4[11])
+        w3 += h6 * (k1[12] + 2.0 * (k2[12] + k3[12]) + k4[12])
+        w4 += h6 * (k1[13] + 2.0 * (k2[13] + k3[13]) + k4[13])
+    s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8] = x, y, z, vx, vy, vz, qw, qx, qy
+    s[9], s[10], s[11], s[12], s[13], s[14], s[15], s[16] = qz, p_, q, r, w1, w2, w3, w4
+
+
 class F450Plant:
     def __init__(self, params: F450Params, dt: float, scenario: Scenario | None = None, *,
                  noise: bool = False, seed: int = 0) -> None:
         self.params = params
         self.dt = dt
         self.perturbations = Perturbations(scenario)
+        self._dist, self._faults = self.perturbations.as_arrays()
         self.mixer = Mixer.from_params(params)
         self.noise = params.sensor_noise if noise else None
         self.seed = seed
-        self._motor_faults = list(scenario.motor_faults) if scenario else []
-        self._last_u: tuple[float, ...] | None = None
-        self._last_speeds = (0.0, 0.0, 0.0, 0.0)
+        motor_faults = list(scenario.motor_faults) if scenario else []
+        self._motor_rows = _fault_rows(motor_faults)
         self._wind = WindField(scenario.wind if scenario else Wind(), dt, np.random.default_rng(0))  # reseeded below
+        self._calm = np.zeros((0, 3))
+        self._k, self._inv, self._mix = self._constants()
+        self._command = np.zeros(4)
         self.reset()
+        self._warm_up()
+
+    def _constants(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Kernel constants: ``k`` = 1/m, 1/I, inertia differences, kx..kz / m, k_quad, k1..k3, g, the
+        mixer matrix's torque rows, the rotor lag rate; the mixer's inverse; ``lo, hi, 1/b, b``."""
+        p = self.params
+        im = 1.0 / p.mass_kg
+        ixx, iyy, izz = p.inertia_kgm2
+        klx, kly, klz = p.drag_linear_ns_m
+        _, mx, my, mz = self.mixer.matrix
+        k = np.array([im, 1.0 / ixx, 1.0 / iyy, 1.0 / izz, iyy - izz, izz - ixx, ixx - iyy,
+                      klx * im, kly * im, klz * im, p.drag_quadratic_ns2_m2, *p.drag_rotational_nms_rad,
+                      p.gravity_mps2, *mx, *my, *mz, 1.0 / p.motor_time_constant_s])
+        b = p.rotor_thrust_coeff_n_per_rad2_s2
+        mix = np.array([self.mixer.thrust_min_n, self.mixer.thrust_max_n, 1.0 / b, b])
+        return k, np.array(self.mixer.inverse), mix
+
+    def _warm_up(self) -> None:
+        """Load (or compile) the kernel now, not mid-flight."""
+        _advance(self._s.copy(), 0, self.dt, 0, self._command, self._k, self._inv, self._mix, math.nan,
+                 self._dist, self._faults, self._motor_rows, np.zeros((1, 3)), self._effects.copy(),
+                 np.zeros(6))
 
     def reset(self, position: tuple[float, float, float] = (0.0, 0.0, 0.0), yaw: float = 0.0) -> None:
         """At rest, level, heading ``yaw``, the rotors already spinning at hover speed so that the
@@ -95,27 +333,26 @@ class F450Plant:
                         p.rotor_speed_min_rad_s), p.rotor_speed_max_rad_s)
         self.t = 0.0
         self._steps = 0
-        self._s: tuple[float, ...] = (*position, 0.0, 0.0, 0.0, math.cos(0.5 * yaw), 0.0, 0.0,
-                                      math.sin(0.5 * yaw), 0.0, 0.0, 0.0, hover, hover, hover, hover)
-        self._effects = _motor_effects(self._motor_faults, None)
+        self._s = np.array([*position, 0.0, 0.0, 0.0, math.cos(0.5 * yaw), 0.0, 0.0,
+                            math.sin(0.5 * yaw), 0.0, 0.0, 0.0, hover, hover, hover, hover])
+        self._effects = np.array([[self._mix[3], 0.0, 1.0, self._k[27]]] * 4)  # healthy
         self._applied = self._wrench_now()
-        self._lumped_max = [0.0] * 6
+        self._lumped_max = np.zeros(6)
 
     def thrust_max_n(self) -> float:
         return 4.0 * self.mixer.thrust_max_n
 
     def quaternion(self) -> tuple[float, float, float, float]:
         """True attitude ``(w, x, y, z)``, body FLU to inertial ENU (for telemetry and checks)."""
-        return self._s[6:10]  # type: ignore[return-value]
+        return tuple(self._s[6:10].tolist())  # type: ignore[return-value]
 
     def rotor_speeds(self) -> tuple[float, float, float, float]:
         """True rotor speeds (rad/s), PX4 motor order."""
-        return self._s[13:17]  # type: ignore[return-value]
+        return tuple(self._s[13:17].tolist())  # type: ignore[return-value]
 
     def true_state(self) -> VehicleState:
-        s = self._s
-        return VehicleState(s[0], s[1], s[2], s[3], s[4], s[5], *euler_from_quat(s[6:10]),
-                            s[10], s[11], s[12])
+        s = self._s.tolist()
+        return VehicleState(s[0], s[1], s[2], s[3], s[4], s[5], *euler_from_quat(s[6:10]), s[10], s[11], s[12])
 
     def measured_state(self) -> VehicleState:
         truth = self.true_state()
@@ -143,172 +380,31 @@ class F450Plant:
         p = self.params
         out = dict(zip(("kx", "ky", "kz"), p.drag_linear_ns_m, strict=True))
         out.update(zip(("k1", "k2", "k3"), p.drag_rotational_nms_rad, strict=True))
-        out.update({f"sigma_{a}": v for a, v in zip(AXES, self._lumped_max, strict=True)})
+        out.update({f"sigma_{a}": v for a, v in zip(AXES, self._lumped_max.tolist(), strict=True)})
         return out
 
     def _wrench_now(self) -> ControlInput:
         """``U`` the rotors produce at the current rotor speeds under the current motor faults."""
-        b = self.params.rotor_thrust_coeff_n_per_rad2_s2
-        return self.mixer.wrench(tuple(max(0.0, e[0] * b * w * w + e[1])  # type: ignore[arg-type]
-                                       for e, w in zip(self._effects, self._s[13:17], strict=True)))
+        fx = self._effects.tolist()
+        return self.mixer.wrench(tuple(max(0.0, e[0] * w * w + e[1])  # type: ignore[arg-type]
+                                       for e, w in zip(fx, self._s[13:17].tolist(), strict=True)))
 
-    def _speed_commands(self, u: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
-        """Rotor speed commands for ``U`` through the mixer; the last answer is kept, since ``U`` is
-        held over many stages and steps."""
-        if u == self._last_u:
-            return self._last_speeds
-        ib = 1.0 / self.params.rotor_thrust_coeff_n_per_rad2_s2
-        f1, f2, f3, f4 = self.mixer.allocate(ControlInput(*u))
-        sqrt = math.sqrt
-        self._last_u = u
-        self._last_speeds = (sqrt(f1 * ib) if f1 > 0.0 else 0.0, sqrt(f2 * ib) if f2 > 0.0 else 0.0,
-                             sqrt(f3 * ib) if f3 > 0.0 else 0.0, sqrt(f4 * ib) if f4 > 0.0 else 0.0)
-        return self._last_speeds
+    def _winds(self, steps: int) -> np.ndarray:
+        """Each step's wind, sampled in Python (the turbulence draws from NumPy's generator)."""
+        wind = self._wind
+        if wind.calm:
+            return self._calm if steps == 0 else np.zeros((steps, 3))
+        origin = self.perturbations.origin_s
+        h = self.dt
+        return np.array([wind.step(None if origin is None else (self._steps + i) * h - origin)
+                         for i in range(steps)])
 
     def advance(self, u: ControlInput, steps: int = 1) -> None:
-        p = self.params
-        m = p.mass_kg
-        im = 1.0 / m
-        ixx, iyy, izz = p.inertia_kgm2
-        iix, iiy, iiz = 1.0 / ixx, 1.0 / iyy, 1.0 / izz
-        jx, jy, jz = iyy - izz, izz - ixx, ixx - iyy
-        klx, kly, klz = p.drag_linear_ns_m
-        kq = p.drag_quadratic_ns2_m2
-        k1, k2, k3 = p.drag_rotational_nms_rad
-        cx, cy, cz = klx * im, kly * im, klz * im
-        g = p.gravity_mps2
-        b = p.rotor_thrust_coeff_n_per_rad2_s2
-        lag = 1.0 / p.motor_time_constant_s
-        _, (mx1, mx2, mx3, mx4), (my1, my2, my3, my4), (mz1, mz2, mz3, mz4) = self.mixer.matrix
-        h = self.dt
-        h2 = 0.5 * h
-        h6 = h / 6.0
-        pert = self.perturbations
-        command = u.as_tuple()
-        U1, U2, U3, U4 = command
-        sqrt = math.sqrt
-        wind = self._wind
-        faults = self._motor_faults
-
-        def forcing(t: float) -> tuple[float, ...]:
-            return (*self._speed_commands(pert.inputs(t, command)), *pert.accelerations(t))
-
-        # Per-step values the derivative reads from this scope: wind, and each motor's fault effect.
-        wx = wy = wz = 0.0
-        (b1, o1, e1, l1), (b2, o2, e2, l2), (b3, o3, e3, l3), (b4, o4, e4, l4) = (
-            (s * b, o, gain, lag if on else 0.0) for s, o, gain, on in self._effects)
-
-        def deriv(f: tuple[float, ...], vx: float, vy: float, vz: float, qw: float, qx: float, qy: float,
-                  qz: float, p_: float, q: float, r: float, w1: float, w2: float, w3: float,
-                  w4: float) -> tuple[float, ...]:
-            c1, c2, c3, c4, dx, dy, dz, dp, dq, dr = f
-            f1 = b1 * w1 * w1 + o1
-            f2 = b2 * w2 * w2 + o2
-            f3 = b3 * w3 * w3 + o3
-            f4 = b4 * w4 * w4 + o4
-            if f1 < 0.0:
-                f1 = 0.0
-            if f2 < 0.0:
-                f2 = 0.0
-            if f3 < 0.0:
-                f3 = 0.0
-            if f4 < 0.0:
-                f4 = 0.0
-            a = (f1 + f2 + f3 + f4) * im
-            ux, uy, uz = vx - wx, vy - wy, vz - wz
-            quad = kq * sqrt(ux * ux + uy * uy + uz * uz) * im
-            return (2.0 * (qx * qz + qw * qy) * a - (cx + quad) * ux + dx,
-                    2.0 * (qy * qz - qw * qx) * a - (cy + quad) * uy + dy,
-                    (qw * qw - qx * qx - qy * qy + qz * qz) * a - (cz + quad) * uz - g + dz,
-                    -0.5 * (qx * p_ + qy * q + qz * r),
-                    0.5 * (qw * p_ + qy * r - qz * q),
-                    0.5 * (qw * q + qz * p_ - qx * r),
-                    0.5 * (qw * r + qx * q - qy * p_),
-                    (jx * q * r + mx1 * f1 + mx2 * f2 + mx3 * f3 + mx4 * f4 - k1 * p_) * iix + dp,
-                    (jy * p_ * r + my1 * f1 + my2 * f2 + my3 * f3 + my4 * f4 - k2 * q) * iiy + dq,
-                    (jz * p_ * q + mz1 * f1 + mz2 * f2 + mz3 * f3 + mz4 * f4 - k3 * r) * iiz + dr,
-                    l1 * (e1 * c1 - w1), l2 * (e2 * c2 - w2), l3 * (e3 * c3 - w3), l4 * (e4 * c4 - w4))
-
-        x, y, z, vx, vy, vz, qw, qx, qy, qz, p_, q, r, w1, w2, w3, w4 = self._s
-        n0 = self._steps
-        constant = pert.empty
-        fa = fb = fc = forcing(n0 * h)
-        # Paper Eq. 20 for the commanded U: specific thrust, torque/I, coupling and damping per inertia.
-        ua, up, uq, ur = U1 * im, U2 * iix, U3 * iiy, U4 * iiz
-        gx, gy, gz = jx * iix, jy * iiy, jz * iiz
-        rx, ry, rz = k1 * iix, k2 * iiy, k3 * iiz
-        sig_x, sig_y, sig_z, sig_p, sig_q, sig_r = self._lumped_max
-        origin = pert.origin_s
-        for i in range(steps):
-            t = (n0 + i) * h
-            ts = None if origin is None else t - origin
-            if not wind.calm:
-                wx, wy, wz = wind.step(ts)
-            if faults:
-                effects = _motor_effects(faults, ts)
-                if effects != self._effects:
-                    self._effects = effects
-                    (b1, o1, e1, l1), (b2, o2, e2, l2), (b3, o3, e3, l3), (b4, o4, e4, l4) = (
-                        (s * b, o, gain, lag if on else 0.0) for s, o, gain, on in effects)
-            if not constant:  # the end of one step is the start of the next
-                fa, fb, fc = (fc if i else forcing(t)), forcing(t + h2), forcing(t + h)
-            k1_ = deriv(fa, vx, vy, vz, qw, qx, qy, qz, p_, q, r, w1, w2, w3, w4)
-            a1x, a1y, a1z, d1w, d1x, d1y, d1z, a1p, a1q, a1r, n1a, n1b, n1c, n1d = k1_
-            v2x, v2y, v2z = vx + h2 * a1x, vy + h2 * a1y, vz + h2 * a1z
-            k2_ = deriv(fb, v2x, v2y, v2z, qw + h2 * d1w, qx + h2 * d1x, qy + h2 * d1y, qz + h2 * d1z,
-                        p_ + h2 * a1p, q + h2 * a1q, r + h2 * a1r,
-                        w1 + h2 * n1a, w2 + h2 * n1b, w3 + h2 * n1c, w4 + h2 * n1d)
-            a2x, a2y, a2z, d2w, d2x, d2y, d2z, a2p, a2q, a2r, n2a, n2b, n2c, n2d = k2_
-            v3x, v3y, v3z = vx + h2 * a2x, vy + h2 * a2y, vz + h2 * a2z
-            k3_ = deriv(fb, v3x, v3y, v3z, qw + h2 * d2w, qx + h2 * d2x, qy + h2 * d2y, qz + h2 * d2z,
-                        p_ + h2 * a2p, q + h2 * a2q, r + h2 * a2r,
-                        w1 + h2 * n2a, w2 + h2 * n2b, w3 + h2 * n2c, w4 + h2 * n2d)
-            a3x, a3y, a3z, d3w, d3x, d3y, d3z, a3p, a3q, a3r, n3a, n3b, n3c, n3d = k3_
-            v4x, v4y, v4z = vx + h * a3x, vy + h * a3y, vz + h * a3z
-            a4x, a4y, a4z, d4w, d4x, d4y, d4z, a4p, a4q, a4r, n4a, n4b, n4c, n4d = deriv(
-                fc, v4x, v4y, v4z, qw + h * d3w, qx + h * d3x, qy + h * d3y, qz + h * d3z,
-                p_ + h * a3p, q + h * a3q, r + h * a3r,
-                w1 + h * n3a, w2 + h * n3b, w3 + h * n3c, w4 + h * n3d)
-            # Lumped disturbance at the step start: true acceleration minus paper Eq. 20's for the command.
-            e = abs(a1x - 2.0 * (qx * qz + qw * qy) * ua + cx * vx)
-            if e > sig_x:
-                sig_x = e
-            e = abs(a1y - 2.0 * (qy * qz - qw * qx) * ua + cy * vy)
-            if e > sig_y:
-                sig_y = e
-            e = abs(a1z - (qw * qw - qx * qx - qy * qy + qz * qz) * ua + g + cz * vz)
-            if e > sig_z:
-                sig_z = e
-            e = abs(a1p - gx * q * r - up + rx * p_)
-            if e > sig_p:
-                sig_p = e
-            e = abs(a1q - gy * p_ * r - uq + ry * q)
-            if e > sig_q:
-                sig_q = e
-            e = abs(a1r - gz * p_ * q - ur + rz * r)
-            if e > sig_r:
-                sig_r = e
-            x += h6 * (vx + 2.0 * (v2x + v3x) + v4x)
-            y += h6 * (vy + 2.0 * (v2y + v3y) + v4y)
-            z += h6 * (vz + 2.0 * (v2z + v3z) + v4z)
-            vx += h6 * (a1x + 2.0 * (a2x + a3x) + a4x)
-            vy += h6 * (a1y + 2.0 * (a2y + a3y) + a4y)
-            vz += h6 * (a1z + 2.0 * (a2z + a3z) + a4z)
-            qw += h6 * (d1w + 2.0 * (d2w + d3w) + d4w)
-            qx += h6 * (d1x + 2.0 * (d2x + d3x) + d4x)
-            qy += h6 * (d1y + 2.0 * (d2y + d3y) + d4y)
-            qz += h6 * (d1z + 2.0 * (d2z + d3z) + d4z)
-            norm = 1.0 / sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-            qw, qx, qy, qz = qw * norm, qx * norm, qy * norm, qz * norm
-            p_ += h6 * (a1p + 2.0 * (a2p + a3p) + a4p)
-            q += h6 * (a1q + 2.0 * (a2q + a3q) + a4q)
-            r += h6 * (a1r + 2.0 * (a2r + a3r) + a4r)
-            w1 += h6 * (n1a + 2.0 * (n2a + n3a) + n4a)
-            w2 += h6 * (n1b + 2.0 * (n2b + n3b) + n4b)
-            w3 += h6 * (n1c + 2.0 * (n2c + n3c) + n4c)
-            w4 += h6 * (n1d + 2.0 * (n2d + n3d) + n4d)
-        self._s = (x, y, z, vx, vy, vz, qw, qx, qy, qz, p_, q, r, w1, w2, w3, w4)
-        self._lumped_max = [sig_x, sig_y, sig_z, sig_p, sig_q, sig_r]
-        self._steps = n0 + steps
-        self.t = self._steps * h
+        origin = self.perturbations.origin_s
+        self._command[:] = u.as_tuple()
+        _advance(self._s, self._steps, self.dt, steps, self._command, self._k, self._inv, self._mix,
+                 math.nan if origin is None else origin, self._dist, self._faults, self._motor_rows,
+                 self._winds(steps), self._effects, self._lumped_max)
+        self._steps += steps
+        self.t = self._steps * self.dt
         self._applied = self._wrench_now()

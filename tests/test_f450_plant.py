@@ -367,3 +367,46 @@ def test_make_plant_builds_the_f450_from_the_profile() -> None:
     plant = make_plant("f450", PROFILE, scenario(sensor_noise=True))
     assert isinstance(plant, F450Plant)
     assert plant.noise == PARAMS.sensor_noise and plant.dt == DT
+
+
+# --- the compiled kernel against the pure-Python plant it replaced (tests/f450_reference.py) ----------
+
+EVERYTHING = scenario(
+    disturbances=[Disturbance(start_s=0.5, end_s=2.5, axes=["x", "phi", "psi"],
+                              signal=Signal(offset=0.2, amplitude=0.5, frequency_hz=1.5, phase_rad=0.3))],
+    actuator_faults=[ActuatorFault(start_s=1.0, inputs=["U1", "U3"], effectiveness=0.8,
+                                   bias=Signal(offset=0.1, amplitude=0.05, frequency_hz=2.0))],
+    motor_faults=[MotorFault(start_s=0.8, end_s=1.6, motor=2, kind="loss", effectiveness=0.6),
+                  MotorFault(start_s=1.2, end_s=2.0, motor=3, kind="bias", bias_n=-0.7),
+                  MotorFault(start_s=1.9, end_s=2.4, motor=1, kind="stuck"),
+                  MotorFault(start_s=2.6, end_s=2.9, motor=4, kind="off")],
+    wind=Wind(steady_mps=(1.0, -0.5, 0.0), gusts=[Gust(start_s=0.4, duration_s=1.0, peak_mps=(2.0, 1.0, 0.3))],
+              turbulence_std_mps=0.4, turbulence_time_constant_s=0.5))
+
+
+@pytest.mark.parametrize(("scn", "origin_at"), [(None, None), (EVERYTHING, 0.3), (EVERYTHING, None)])
+def test_the_compiled_plant_matches_the_pure_python_one(scn: Scenario | None, origin_at: float | None) -> None:
+    from f450_reference import F450Plant as PythonF450Plant
+
+    compiled, python = F450Plant(PARAMS, DT, scn, seed=3), PythonF450Plant(PARAMS, DT, scn, seed=3)
+    for plant in (compiled, python):
+        plant.reset((0.5, -1.0, 2.5), 0.4)
+        plant.perturbations.origin_s = None
+    steps = 0
+    for k in range(300):  # 3 s in chunks of 1-19 steps, the command changing each chunk (saturating at times)
+        chunk = 1 + (7 * k) % 19
+        u = ControlInput(WEIGHT * (1.0 + 0.9 * math.sin(0.05 * k)), 0.3 * math.sin(0.11 * k),
+                         0.25 * math.cos(0.07 * k), 0.08 * math.sin(0.13 * k))
+        if origin_at is not None and steps * DT >= origin_at:
+            compiled.perturbations.origin_s = python.perturbations.origin_s = origin_at
+        compiled.advance(u, chunk)
+        python.advance(u, chunk)
+        steps += chunk
+        assert np.allclose(compiled._s, python._s, rtol=0.0, atol=1e-12), (k, compiled._s - np.asarray(python._s))
+        assert compiled.applied_input().as_tuple() == pytest.approx(python.applied_input().as_tuple(), abs=1e-12)
+    assert compiled.t == python.t
+    truth_c, truth_p = compiled.truth(), python.truth()
+    assert truth_c == pytest.approx(truth_p, abs=1e-12)
+    if scn is not None and origin_at is not None:
+        assert truth_p["sigma_x"] > 0.1  # the faults, disturbances and wind really acted
+    assert compiled.true_state().as_tuple() == pytest.approx(python.true_state().as_tuple(), abs=1e-12)
