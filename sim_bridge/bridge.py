@@ -36,6 +36,9 @@ INNER_HZ_MIN = 250.0  # the issue's floor for the inner loop; PX4 SITL runs its 
 RESYNC_S = 0.25  # further behind the wall clock than this, pacing gives up catching up
 POLL_MAX_S = 0.05
 GCS_PORT = 14550
+# Lockstep before the first attach: simulated time stands still and heartbeats go by the wall clock,
+# often enough that a client which binds its port just after the bridge started finds it at once.
+IDLE_HEARTBEAT_S = 0.1
 
 
 @dataclass
@@ -103,6 +106,7 @@ class Bridge:
         self._answer_seen = False
         self.overruns = 0
         self._statustext_id = 0
+        self._api_batch: list[bytes] = []  # lockstep: API frames waiting for the next tick's datagram
         self.on_status: Callable[[], None] | None = None
         self._should_stop: Callable[[], bool] = lambda: False
         self._last_status = time.perf_counter()
@@ -135,6 +139,7 @@ class Bridge:
                 ap.advance(target - ap.steps)
             self._at_step(target)
             if was_attached and not self.lockstep.attached:
+                self._flush_api()
                 self._resync()
             self._periodic()
 
@@ -164,11 +169,16 @@ class Bridge:
             state = ap.plant.measured_state()
             ms = self.telemetry.time_boot_ms()
             lock.stats.ticks += 1
-            for msg_id in TICK_MSG_IDS:
-                frame = self.api.encode(self.telemetry.builders[msg_id](state))
-                delivered_now = self._send_api(frame, ms if msg_id == 30 else None)
-                if msg_id == 30 and delivered_now:
-                    self._wait_answer(ms)
+            frames = [self.api.encode(self.telemetry.builders[msg_id](state)) for msg_id in TICK_MSG_IDS]
+            if not self.faults.active:  # one datagram per tick (what came due since, then the tick)
+                self._api_batch.extend(frames)
+                self._flush_api()
+                self._wait_answer(ms)
+            else:  # the fault model drops and delays each message on its own
+                for msg_id, frame in zip(TICK_MSG_IDS, frames, strict=True):
+                    delivered_now = self._send_api(frame, ms if msg_id == 30 else None)
+                    if msg_id == 30 and delivered_now:
+                        self._wait_answer(ms)
         self._release_delayed()
         if step % self.inner_steps == 0:
             ap.tick()
@@ -213,12 +223,24 @@ class Bridge:
             ep.send_frame(frame)
 
     def _send_api(self, frame: bytes, tick_ms: int | None) -> bool:
-        """Through the link-fault model when it is active; True when sent right now."""
+        """Through the link-fault model when it is active; True when sent (or batched) right now.
+
+        In lockstep the API link's streams go out with the next tick, in one datagram: in simulated
+        time they are at most a tick late, and the client wakes once per tick instead of once per
+        message (half its work at 200 Hz)."""
         if not self.faults.active:
-            self.api.send_frame(frame)
+            if self.lockstep.attached:
+                self._api_batch.append(frame)
+            else:
+                self.api.send_frame(frame)
             return True
         self.faults.offer(self.ap.t, frame, tick_ms)
         return False
+
+    def _flush_api(self) -> None:
+        if self._api_batch:
+            self.api.send_frame(b"".join(self._api_batch))
+            self._api_batch.clear()
 
     def _release_delayed(self) -> None:
         if self.faults.next_release() is None:
@@ -270,9 +292,9 @@ class Bridge:
         self._sim0 = (self.ap.steps if step is None else step) * self.dt
 
     def _idle(self) -> None:
-        """Lockstep before the first attach: time stands still; heartbeats on the wall clock."""
+        """Lockstep before the first attach: time stands still; heartbeats on the wall clock (10 Hz)."""
         now = time.perf_counter()
-        if now - self._last_wall_heartbeat >= 1.0:
+        if now - self._last_wall_heartbeat >= IDLE_HEARTBEAT_S:
             self._last_wall_heartbeat = now
             for ep in self.endpoints:
                 ep.send_frame(ep.encode(self.telemetry.heartbeat()))
