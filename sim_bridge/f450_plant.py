@@ -290,11 +290,14 @@ class F450Plant:
         self._dist, self._faults = self.perturbations.as_arrays()
         self.mixer = Mixer.from_params(params)
         self.noise = params.sensor_noise if noise else None
+        n = self.noise  # per-state standard deviations, built once: measured_state runs every control step
+        self._noise_sigma = (np.repeat([n.position_m, n.velocity_mps, n.attitude_rad, n.rate_rad_s], 3)
+                             if n is not None else None)
         self.seed = seed
         motor_faults = list(scenario.motor_faults) if scenario else []
         self._motor_rows = _fault_rows(motor_faults)
         self._wind = WindField(scenario.wind if scenario else Wind(), dt, np.random.default_rng(0))  # reseeded below
-        self._calm = np.zeros((0, 3))
+        self._calm = np.zeros((1, 3))  # calm air: zero rows, as many as the longest advance so far
         self._k, self._inv, self._mix = self._constants()
         self._command = np.zeros(4)
         self.reset()
@@ -336,7 +339,6 @@ class F450Plant:
         self._s = np.array([*position, 0.0, 0.0, 0.0, math.cos(0.5 * yaw), 0.0, 0.0,
                             math.sin(0.5 * yaw), 0.0, 0.0, 0.0, hover, hover, hover, hover])
         self._effects = np.array([[self._mix[3], 0.0, 1.0, self._k[27]]] * 4)  # healthy
-        self._applied = self._wrench_now()
         self._lumped_max = np.zeros(6)
 
     def thrust_max_n(self) -> float:
@@ -356,15 +358,17 @@ class F450Plant:
 
     def measured_state(self) -> VehicleState:
         truth = self.true_state()
-        if self.noise is None:
+        if self._noise_sigma is None:
             return truth
-        n = self.noise
-        sigma = (n.position_m,) * 3 + (n.velocity_mps,) * 3 + (n.attitude_rad,) * 3 + (n.rate_rad_s,) * 3
-        noisy = np.asarray(truth.as_tuple()) + self._rng.standard_normal(12) * np.asarray(sigma)
-        return VehicleState(*(float(v) for v in noisy))
+        noisy = np.asarray(truth.as_tuple()) + self._rng.standard_normal(12) * self._noise_sigma
+        return VehicleState(*noisy.tolist())
 
     def applied_input(self) -> ControlInput:
-        return self._applied
+        """``U`` the rotors produce at the current rotor speeds under the current motor faults (computed
+        when asked: nothing in the loop needs it)."""
+        fx = self._effects.tolist()
+        return self.mixer.wrench(tuple(max(0.0, e[0] * w * w + e[1])  # type: ignore[arg-type]
+                                       for e, w in zip(fx, self._s[13:17].tolist(), strict=True)))
 
     def truth(self) -> dict[str, float]:
         """True drag coefficients and, as ``sigma_*``, the largest lumped disturbance seen so far.
@@ -383,17 +387,13 @@ class F450Plant:
         out.update({f"sigma_{a}": v for a, v in zip(AXES, self._lumped_max.tolist(), strict=True)})
         return out
 
-    def _wrench_now(self) -> ControlInput:
-        """``U`` the rotors produce at the current rotor speeds under the current motor faults."""
-        fx = self._effects.tolist()
-        return self.mixer.wrench(tuple(max(0.0, e[0] * w * w + e[1])  # type: ignore[arg-type]
-                                       for e, w in zip(fx, self._s[13:17].tolist(), strict=True)))
-
     def _winds(self, steps: int) -> np.ndarray:
         """Each step's wind, sampled in Python (the turbulence draws from NumPy's generator)."""
         wind = self._wind
         if wind.calm:
-            return self._calm if steps == 0 else np.zeros((steps, 3))
+            if len(self._calm) < steps:
+                self._calm = np.zeros((steps, 3))
+            return self._calm
         origin = self.perturbations.origin_s
         h = self.dt
         return np.array([wind.step(None if origin is None else (self._steps + i) * h - origin)
@@ -407,4 +407,3 @@ class F450Plant:
                  self._winds(steps), self._effects, self._lumped_max)
         self._steps += steps
         self.t = self._steps * self.dt
-        self._applied = self._wrench_now()
