@@ -505,13 +505,13 @@ class OffboardNode:
             result = await self.client.set_message_interval(message_id, rate)
             if result != MAV_RESULT_ACCEPTED:
                 self.log.event("message_interval_refused", None, message=message_id, result=result)
+        self.streaming = True  # before the attach: its first tick may be read before the ACK's waiter resumes
         result = await self.client.command(LOCKSTEP_COMMAND, 1.0, self.control_hz, retries=2)
         self.lockstep = result == MAV_RESULT_ACCEPTED
         if self.lockstep:
             # In lockstep the simulator sets the pace: a pause of its own is not a lost link.
             self.watchdog.timeout_s = max(self.watchdog.timeout_s, LOCKSTEP_TELEMETRY_TIMEOUT_S)
         self.log.event("timing", None, lockstep=self.lockstep, control_hz=self.control_hz)
-        self.streaming = True
 
     async def preflight_timeout(self) -> None:
         """An ACK that never comes (a lost command) must not leave the node waiting for ever."""
