@@ -32,11 +32,15 @@ from sim_bridge.lockstep import DEFAULT_TIMEOUT_S, TICK_MSG_IDS, Lockstep
 from sim_bridge.modes import PERSONALITIES
 from sim_bridge.params import ParamError
 from sim_bridge.plant import make_plant
-from sim_bridge.telemetry import GCS_RATES, ONBOARD_RATES, Streams, Telemetry
+from sim_bridge.telemetry import GCS_RATES, ONBOARD_RATES, Streams, Telemetry, statustext_messages
 
 INNER_HZ_MIN = 250.0  # the issue's floor for the inner loop; PX4 SITL runs its rate loop at 250 Hz
 RESYNC_S = 0.25  # further behind the wall clock than this, pacing gives up catching up
 POLL_MAX_S = 0.05
+GCS_PORT = 14550
+# Lockstep before the first attach: simulated time stands still and heartbeats go by the wall clock,
+# often enough that a client which binds its port just after the bridge started finds it at once.
+IDLE_HEARTBEAT_S = 0.1
 
 
 @dataclass
@@ -53,6 +57,8 @@ class BridgeOptions:
     gcs: bool = True
     px4_version: tuple[int, int] = (1, 14)  # what AUTOPILOT_VERSION says; <= 1.13 acts on actuator setpoints
     params: tuple[tuple[str, float], ...] = ()  # boot values, like a SITL .parm file
+    gcs_port: int = GCS_PORT  # where the GCS link sends (QGroundControl and MAVProxy listen on 14550)
+    bind: str = "127.0.0.1"  # the address both links bind; anything else lets other hosts in
 
 
 def empty_scenario() -> Scenario:
@@ -66,8 +72,9 @@ def api_ports(instance: int) -> tuple[int, int]:
     return 14580 + instance, 14540 + instance
 
 
-def gcs_ports(instance: int) -> tuple[int, int]:
-    return 18570 + instance, 14550
+def gcs_ports(instance: int, gcs_port: int = GCS_PORT) -> tuple[int, int]:
+    """(bound, sent to) of the GCS link, as PX4 SITL: 18570+i and the ground station's port."""
+    return 18570 + instance, gcs_port
 
 
 class Bridge:
@@ -90,10 +97,10 @@ class Bridge:
         self.telemetry = Telemetry(self.ap)
         self.endpoints: list[Endpoint] = []
         try:
-            self.api = Endpoint("api", *api_ports(opts.instance))
+            self.api = Endpoint("api", *api_ports(opts.instance), bind_host=opts.bind)
             self.endpoints.append(self.api)
             if opts.gcs:
-                self.endpoints.append(Endpoint("gcs", *gcs_ports(opts.instance)))
+                self.endpoints.append(Endpoint("gcs", *gcs_ports(opts.instance, opts.gcs_port), bind_host=opts.bind))
         except OSError:
             self.close()
             raise
@@ -108,6 +115,8 @@ class Bridge:
         self._last_wall_heartbeat = -math.inf
         self._answer_seen = False
         self.overruns = 0
+        self._statustext_id = 0
+        self._api_batch: list[bytes] = []  # lockstep: API frames waiting for the next tick's datagram
         self.on_status: Callable[[], None] | None = None
         self._should_stop: Callable[[], bool] = lambda: False
         self._last_status = time.perf_counter()
@@ -140,6 +149,7 @@ class Bridge:
                 ap.advance(target - ap.steps)
             self._at_step(target)
             if was_attached and not self.lockstep.attached:
+                self._flush_api()
                 self._resync()
             self._periodic()
 
@@ -169,11 +179,16 @@ class Bridge:
             state = ap.plant.measured_state()
             ms = self.telemetry.time_boot_ms()
             lock.stats.ticks += 1
-            for msg_id in TICK_MSG_IDS:
-                frame = self.api.encode(self.telemetry.builders[msg_id](state))
-                delivered_now = self._send_api(frame, ms if msg_id == 30 else None)
-                if msg_id == 30 and delivered_now:
-                    self._wait_answer(ms)
+            frames = [self.api.encode(self.telemetry.builders[msg_id](state)) for msg_id in TICK_MSG_IDS]
+            if not self.faults.active:  # one datagram per tick (what came due since, then the tick)
+                self._api_batch.extend(frames)
+                self._flush_api()
+                self._wait_answer(ms)
+            else:  # the fault model drops and delays each message on its own
+                for msg_id, frame in zip(TICK_MSG_IDS, frames, strict=True):
+                    delivered_now = self._send_api(frame, ms if msg_id == 30 else None)
+                    if msg_id == 30 and delivered_now:
+                        self._wait_answer(ms)
         self._release_delayed()
         if step % self.inner_steps == 0:
             ap.tick()
@@ -182,6 +197,17 @@ class Bridge:
             ap.changed = False
             for ep in self.endpoints:
                 self._send(ep, self.telemetry.heartbeat())
+        self._send_statustexts()
+
+    def _send_statustexts(self) -> None:
+        """What the autopilot said (refusals, takeoff and Return notices), on every link."""
+        texts = self.ap.statustexts
+        while texts:
+            severity, text = texts.pop(0)
+            self._statustext_id = self._statustext_id % 65535 + 1
+            for msg in statustext_messages(severity, text, self._statustext_id):
+                for ep in self.endpoints:
+                    self._send(ep, msg)
 
     def _streams_due(self, step: int) -> None:
         state = None
@@ -207,12 +233,24 @@ class Bridge:
             ep.send_frame(frame)
 
     def _send_api(self, frame: bytes, tick_ms: int | None) -> bool:
-        """Through the link-fault model when it is active; True when sent right now."""
+        """Through the link-fault model when it is active; True when sent (or batched) right now.
+
+        In lockstep the API link's streams go out with the next tick, in one datagram: in simulated
+        time they are at most a tick late, and the client wakes once per tick instead of once per
+        message (half its work at 200 Hz)."""
         if not self.faults.active:
-            self.api.send_frame(frame)
+            if self.lockstep.attached:
+                self._api_batch.append(frame)
+            else:
+                self.api.send_frame(frame)
             return True
         self.faults.offer(self.ap.t, frame, tick_ms)
         return False
+
+    def _flush_api(self) -> None:
+        if self._api_batch:
+            self.api.send_frame(b"".join(self._api_batch))
+            self._api_batch.clear()
 
     def _release_delayed(self) -> None:
         if self.faults.next_release() is None:
@@ -264,9 +302,9 @@ class Bridge:
         self._sim0 = (self.ap.steps if step is None else step) * self.dt
 
     def _idle(self) -> None:
-        """Lockstep before the first attach: time stands still; heartbeats on the wall clock."""
+        """Lockstep before the first attach: time stands still; heartbeats on the wall clock (10 Hz)."""
         now = time.perf_counter()
-        if now - self._last_wall_heartbeat >= 1.0:
+        if now - self._last_wall_heartbeat >= IDLE_HEARTBEAT_S:
             self._last_wall_heartbeat = now
             for ep in self.endpoints:
                 ep.send_frame(ep.encode(self.telemetry.heartbeat()))
@@ -281,6 +319,7 @@ class Bridge:
         for ep in ready:
             for msg, addr in ep.receive():
                 self.handlers.handle(msg, ep, addr)
+        self._send_statustexts()
 
     def _periodic(self) -> None:
         now = time.perf_counter()
