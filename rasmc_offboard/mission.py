@@ -30,6 +30,7 @@ from rasmc_offboard.autopilot_client import AutopilotClient
 TAKEOFF_MIN_HEIGHT_M = 0.3  # a scenario starting lower than this starts on the ground
 TAKEOFF_TOLERANCE_M = 0.25  # takeoff done within this of the start height ...
 TAKEOFF_SETTLED_MPS = 0.3  # ... and climbing slower than this
+PX4_TAKEOFF_TOLERANCE_M = 1.0
 PROOF_OF_LIFE_S = 0.5  # PX4 accepts OFFBOARD while the last setpoint is younger than COM_OF_LOSS_T
 # The first request waits for a vehicle that is up but not yet ready (ArduCopter refuses GUIDED and
 # arming until its EKF uses GPS, about 40 s after boot on real SITL).
@@ -124,8 +125,18 @@ def auto_mission(client: AutopilotClient, autopilot: str, start_height_m: float,
         client.send_command(mavlink.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, float("nan"), float("nan"),
                             float("nan"), alt)
 
-    takeoff_step = Step(f"takeoff to {start_height_m:g} m", send_takeoff, at_height if autopilot != "px4" else
-                        lambda: at_height() and client.status.mode == modes.hold_mode("px4"),
+    seen: set[str] = set()
+
+    def px4_takeoff_done() -> bool:
+        """PX4 says so (AUTO.TAKEOFF, then Hold) and the climb has settled near the height. Its local height
+        drifts while it sits on the ground (about 1 m in 30 s on SIH), so the height check is loose."""
+        seen.add(client.status.mode)
+        h, vz = height_above_ground(), climb_rate()
+        return "AUTO.TAKEOFF" in seen and client.status.mode == modes.hold_mode("px4") and h is not None \
+            and vz is not None and abs(h - start_height_m) <= PX4_TAKEOFF_TOLERANCE_M and abs(vz) <= TAKEOFF_SETTLED_MPS
+
+    takeoff_step = Step(f"takeoff to {start_height_m:g} m", send_takeoff,
+                        at_height if autopilot != "px4" else px4_takeoff_done,
                         timeout_s=30.0, retry_s=5.0, command=mavlink.MAV_CMD_NAV_TAKEOFF)
     if autopilot == "px4":
         steps = [arm_step(client)]

@@ -24,7 +24,7 @@ import pytest
 from field_pilot import Pilot
 from pymavlink import mavutil
 
-from rasmc_offboard import modes
+from rasmc_offboard import exit_codes, modes
 from rasmc_offboard.flight_log import read_flight_log
 from sim_bridge.launcher import BridgeProcess
 
@@ -145,7 +145,7 @@ def test_pilot_override_stops_the_stream_and_the_node_lets_go(tmp_path: Path, au
         out = finish(node)
         pilot.wait_sim(2.0)
         final_mode = pilot.mode
-        assert node.returncode == 0, out
+        assert node.returncode == exit_codes.OVERRIDE, out
     log = flight_log(tmp_path)
     assert events(log, "finish")[0]["reason"] == "override"
     assert events(log, "handed_back") == []  # the pilot has it: no mode change from the node
@@ -166,7 +166,7 @@ def test_sigterm_while_waiting_leaves_the_pilots_mode_alone(tmp_path: Path, auto
         node.send_signal(signal.SIGTERM)
         out = finish(node)
         pilot.wait_sim(1.0)
-        assert node.returncode == 0, out
+        assert node.returncode == 128 + signal.SIGTERM, out
         assert pilot.mode == held_mode
     log = flight_log(tmp_path)
     assert not log.truncated and events(log, "finish")[0]["reason"] == "signal"
@@ -183,7 +183,7 @@ def test_sigterm_in_control_hands_back_to_hold(tmp_path: Path, autopilot: str, i
         pilot.wait_sim(2.0)
         node.send_signal(signal.SIGTERM)
         out = finish(node)
-        assert node.returncode == 0, out
+        assert node.returncode == 128 + signal.SIGTERM, out
         pilot.until(lambda: pilot.mode == hold, "Hold after SIGTERM")
     log = flight_log(tmp_path)
     assert events(log, "finish")[0]["reason"] == "signal"
