@@ -1,4 +1,5 @@
-# The paper's vehicle and controller (Wu, Ling & Shi 2025, Section 4), exactly as printed.
+# The paper's vehicle and controller (Wu, Ling & Shi 2025, Section 4), exactly as printed: no limits the
+# paper does not have (see limits below).
 # Units are in the key names; angles in radians. See shared/docs/paper-math.md for the typos fixed.
 name: paper
 description: >
@@ -16,12 +17,14 @@ loops:
   attitude_hz: 200      # paper Sec. 4.2
   physics_dt_s: 0.001
 limits:
-  # Not in the paper; the same for every controller so the comparison is fair.
-  tilt_max_rad: 0.7               # 40 deg
+  # The paper has no actuator limits. The schema needs a value for each, so each is set where it never
+  # acts on paper_helix (measured: tests/test_paper_profile.py checks no controller reaches any of them).
+  # The limits this project flew before (torque 50 N m) are the separate profile paper_limited.yaml.
+  tilt_max_rad: 1.4               # 80 deg: the schema's ceiling is 1.5; never reached on paper_helix
   thrust_min_n: 0.0
-  thrust_max_n: 30.0              # 2.5x weight
-  torque_max_nm: [50.0, 50.0, 50.0]   # 40 rad/s^2 on the paper's 1.25 kg m^2
-  vertical_accel_min_mps2: 1.0    # never command less than 1 m/s^2 of upward specific thrust
+  thrust_max_n: 100000.0            # effectively unlimited
+  torque_max_nm: [100000.0, 100000.0, 100000.0]   # effectively unlimited (8e4 rad/s^2 on 1.25 kg m^2)
+  vertical_accel_min_mps2: 0.001  # u_z > 0 only: Eq. 48-49 need it (the paper divides by u_z)
 command_filter:
   natural_frequency_rad_s: 80.0   # paper silent; critically damped; lag 25 ms at the 1.5 Hz disturbance
   damping: 1.0

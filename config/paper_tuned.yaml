@@ -9,7 +9,7 @@
 # 200 Hz loop rate and above). c >= 3.5 with h >= 2.5 diverges from the 3.6 m start. Projection bounds
 # on the disturbance-bound estimates sit just above the largest lumped disturbance paper_helix applies
 # (2.6 m/s^2 and 2.6 rad/s^2).
-base: paper
+base: paper_limited
 name: paper_tuned
 controllers:
   rasmc:

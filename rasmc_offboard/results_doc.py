@@ -271,8 +271,10 @@ def claims_section(m: Measured) -> list[str]:
         judged = [ok for text, ok in [*cells, *extras] if text not in ("no wind model", "no motors")]
         lines.append(f"| {claim} | {' | '.join(shown)} | {_summary(judged)} |")
     lines += ["", "Where a cell says **no**, the claim does not hold for our implementation of the paper's laws there. "
-              "With the printed gains RASMC's cascade diverges on the helix: its attitude loop (c = 1.5, a = 2) is no "
-              "faster than its position loop (README, Results). On the F450 plant paper_helix's fault (2 sin(3 pi t) "
+              "The paper's gains column flies the paper as printed, with no actuator limits (the paper has none): "
+              "RASMC tracks the helix. Under the 50 N m torque limit of `paper_limited` (next section) the same gains "
+              "diverge: the 3.6 m start saturates the torque, and the slow attitude surface (c = 1.5, a = 2) does not "
+              "recover (README, Results). On the F450 plant paper_helix's fault (2 sin(3 pi t) "
               "on every input: 2 N m of torque bias, about 8x the F450's yaw authority) downs every controller (next "
               "section), so its F450 cells are dominated by that phase. The paper's own Sec. 4.1 says its Lyapunov "
               "argument does not make the estimates converge to the true values; a disturbance bound's 'truth' is "
@@ -283,8 +285,10 @@ def claims_section(m: Measured) -> list[str]:
 def comparison_section(m: Measured) -> list[str]:
     lines = ["## Four controllers on every shipped scenario", "",
              "Offline (controller and plant in one process, 1 kHz physics), each table made by the command above it. "
-             "Scenarios on the paper plant use the re-tuned profile `paper_tuned` (with the paper's printed gains "
-             "RASMC diverges, first table); F450 scenarios use `f450`.", ""]
+             "paper_helix is flown with the paper's printed gains twice, with no limits (`paper`, as the paper) and "
+             "under this project's limits (`paper_limited`: there RASMC diverges); other scenarios on the paper plant "
+             "use the re-tuned profile `paper_tuned` (which keeps `paper_limited`'s limits); F450 scenarios use "
+             "`f450`.", ""]
     for setup in m.setups.values():
         lines += [f"### {setup.scenario}, {setup.plant} plant, profile {setup.config}", "", f"`{setup.command}`", "",
                   metrics_table(setup.runs), ""]
@@ -413,8 +417,8 @@ def measure(quick: bool, figures: Path) -> Measured:
     def log(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
-    wanted = [("paper_helix", "paper", "paper"), ("paper_helix", "paper", "paper_tuned"),
-              ("paper_helix", "f450", "f450")]
+    wanted = [("paper_helix", "paper", "paper"), ("paper_helix", "paper", "paper_limited"),
+              ("paper_helix", "paper", "paper_tuned"), ("paper_helix", "f450", "f450")]
     for name in shipped_scenarios():
         scn = load_scenario(name)
         if not sitl_only(scn) and (name, scn.plant, PROFILE_FOR[scn.plant]) not in wanted:

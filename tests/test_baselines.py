@@ -26,6 +26,7 @@ from rasmc_offboard.types import AttitudeTarget, ControlInput, Reference, Vehicl
 from sim_bridge.paper_plant import PaperPlant, paper_params_from_profile
 
 PAPER = load_profile("paper")
+LIMITED = load_profile("paper_limited")  # the paper's vehicle under limits that a saturation test can reach
 BASELINES = ("adrc", "lqr", "pid")
 
 
@@ -227,13 +228,13 @@ def test_pid_attitude_standalone_tracks_attitude_and_rate_setpoints() -> None:
 
 
 def test_pid_rate_integrator_does_not_wind_up_in_saturation() -> None:
-    att = PidAttitude(PAPER.controllers.pid, PAPER.vehicle.inertia_kgm2, PAPER.limits.torque_max_nm, 200.0)
-    limit = PAPER.limits.torque_max_nm[0]
+    att = PidAttitude(LIMITED.controllers.pid, LIMITED.vehicle.inertia_kgm2, LIMITED.limits.torque_max_nm, 200.0)
+    limit = LIMITED.limits.torque_max_nm[0]
     state = VehicleState(z=5.0)
     for k in range(400):  # 2 s of an unreachable rate demand, vehicle held still
         torques = att.update_rates(k * 0.005, state, 3.0, 0.0, 0.0)
         assert torques.roll == pytest.approx(limit)
-    assert att.estimates()["rate_int_p"] < 0.05 * PAPER.controllers.pid.attitude.rate_i_max_rad_s2[0]
+    assert att.estimates()["rate_int_p"] < 0.05 * LIMITED.controllers.pid.attitude.rate_i_max_rad_s2[0]
 
 
 # --- every baseline: finite, deterministic --------------------------------------------------------
@@ -269,10 +270,10 @@ def test_outputs_stay_finite_over_random_sequences(name: str, steps) -> None:
 @settings(max_examples=40, deadline=None)
 @given(steps=st.lists(st.tuples(envelope, bounded(10), bounded(10), bounded(5)), min_size=1, max_size=40))
 def test_pid_rate_mode_stays_finite_and_limited(steps) -> None:
-    att = PidAttitude(PAPER.controllers.pid, PAPER.vehicle.inertia_kgm2, PAPER.limits.torque_max_nm, 250.0)
+    att = PidAttitude(LIMITED.controllers.pid, LIMITED.vehicle.inertia_kgm2, LIMITED.limits.torque_max_nm, 250.0)
     for k, (state, p_sp, q_sp, r_sp) in enumerate(steps):
         torques = att.update_rates(k * 0.004, state, p_sp, q_sp, r_sp)
-        for value, limit in zip((torques.roll, torques.pitch, torques.yaw), PAPER.limits.torque_max_nm, strict=True):
+        for value, limit in zip((torques.roll, torques.pitch, torques.yaw), LIMITED.limits.torque_max_nm, strict=True):
             assert math.isfinite(value) and abs(value) <= limit
 
 

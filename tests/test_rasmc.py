@@ -12,8 +12,8 @@ from rasmc_offboard.controllers.base import control_input
 from rasmc_offboard.controllers.factory import make_controller
 from rasmc_offboard.offline import run_offline
 from rasmc_offboard.plant_params import SensorNoise
-from rasmc_offboard.profile import load_profile
-from rasmc_offboard.scenario import Initial, Phase, Scenario, Trajectory
+from rasmc_offboard.profile import Profile, load_profile
+from rasmc_offboard.scenario import Initial, Phase, Scenario, Trajectory, load_scenario
 from rasmc_offboard.types import AttitudeTarget
 from sim_bridge.paper_plant import PaperPlant, paper_params_from_profile
 
@@ -41,13 +41,40 @@ def test_tracks_a_circle_from_its_start_point() -> None:
     assert err.max() < 0.3
 
 
-def test_papers_own_gains_diverge_on_the_helix() -> None:
-    """Recorded so the README's statement stays true: with c = 1.5, a = 2 the cascade is unstable."""
-    from rasmc_offboard.scenario import load_scenario
+def _helix(profile: Profile) -> dict[str, np.ndarray]:
+    return run_offline(load_scenario("paper_helix"), profile, "rasmc", "paper").record.arrays()
 
-    rec = run_offline(load_scenario("paper_helix"), load_profile("paper"), "rasmc", "paper").record
-    err = np.linalg.norm(np.asarray(rec.reference)[:, :3] - np.asarray(rec.state)[:, :3], axis=1)
-    assert err[np.asarray(rec.t) >= 10.0].max() > 1.0
+
+def _phase_max(a: dict[str, np.ndarray], t0: float, t1: float) -> float:
+    err = np.linalg.norm(a["reference"][:, :3] - a["state"][:, :3], axis=1)
+    return float(err[(a["t"] >= t0) & (a["t"] < t1)].max())
+
+
+def test_papers_printed_gains_fly_the_helix_without_limits() -> None:
+    """README "Results": the printed gains, no limits the paper lacks, stay within 5-7 cm after the start."""
+    a = _helix(PAPER)
+    assert _phase_max(a, 5.0, 10.0) < 0.055  # measured 0.048 m
+    assert _phase_max(a, 10.0, 20.0) < 0.07  # measured 0.064 m
+    cmd = a["attitude_cmd"]
+    tilt = np.arccos(np.cos(cmd[:, 0]) * np.cos(cmd[:, 1]))
+    lim = PAPER.limits
+    # The profile's limits are there for the schema only: the flight never reaches one.
+    assert tilt.max() < 0.9 * lim.tilt_max_rad
+    assert a["thrust_n"].max() < 0.01 * lim.thrust_max_n
+    assert (np.abs(a["torques_nm"]).max(axis=0) < 0.1 * np.asarray(lim.torque_max_nm)).all()
+
+
+def test_papers_printed_gains_diverge_when_the_torque_saturates() -> None:
+    """paper_limited (torque 50 N m): saturated in the start transient, the slow surface never recovers."""
+    limited = load_profile("paper_limited")
+    a = _helix(limited)
+    saturated = np.abs(a["torques_nm"]) >= np.asarray(limited.limits.torque_max_nm) - 1e-9
+    assert saturated[a["t"] < 0.5].any()
+    assert _phase_max(a, 10.0, 20.0) > 10.0  # measured 205 m
+    # The torque limit alone is the cause: with it lifted, the other limits of paper_limited do no harm.
+    lifted = dataclasses.replace(limited, limits=dataclasses.replace(limited.limits,
+                                                                     torque_max_nm=PAPER.limits.torque_max_nm))
+    assert _phase_max(_helix(lifted), 10.0, 20.0) < 0.07
 
 
 def _roll_excitation(profile, true_k1: float, seconds: float) -> list[float]:
