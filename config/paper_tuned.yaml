@@ -1,6 +1,6 @@
 # The paper's vehicle and RASMC structure with re-tuned gains (a named profile beside the paper's own).
-# Why: with the paper's gains the attitude loop (c = 1.5, a = 2: error poles at 1.5 and 2 rad/s) is no
-# faster than the position loop (c = h = 1.5), and the cascade diverges on paper_helix (README "Results").
+# Why: under this project's limits (paper_limited.yaml, torque 50 N m) the paper's gains diverge on paper_helix:
+# the start saturates the torque and the slow attitude surface (c = 1.5, a = 2) does not recover (README "Results").
 # We keep every law as printed and re-tune only gains, by the procedure the baselines got
 # (config/paper.yaml): a grid, picked by the lowest RMS position error in paper_helix's nominal phase
 # among the points that stay stable (< 1 m) in its disturbance and fault phases:

@@ -4,7 +4,7 @@ For each controller, the bridge (a subprocess, lockstep) runs the paper's plant 
 PX4-like endpoint and the node flies ``paper_helix`` with ``--auto``: arm, OFFBOARD, the
 helix with the paper's disturbances and faults, land, disarm. Prints the metrics table and
 the link figures, writes the metrics JSON and overlaid figures under ``out/demo/``. Then, for
-the record, flies the paper's own printed gains offline (they diverge; see README "Results").
+the record, flies the paper's own printed gains offline, without and with the torque limit (README "Results").
 """
 
 from __future__ import annotations
@@ -45,10 +45,11 @@ def main() -> int:
     (OUT / "sitl.json").write_text(json.dumps({"runs": runs}, indent=2, default=str) + "\n")
     for path in write_figures(records, OUT, COMMAND):
         print(f"figure: {path}")
-    paper, _ = simulate(prepare("paper_helix", "paper", "paper"), "rasmc")
-    worst = max(p["pos_err_max_m"] for p in paper["phases"].values())
-    print(f"\nThe paper's own printed gains (config/paper.yaml), offline: RASMC's largest position error {worst:.1f} m "
-          "- the cascade diverges (README, Results).")
+    for config, words in (("paper", "no limits, as the paper"), ("paper_limited", "torque limit 50 N m")):
+        paper, _ = simulate(prepare("paper_helix", "paper", config), "rasmc")
+        worst = paper["phases"]["fault"]["pos_err_max_m"]
+        print(f"The paper's printed gains ({config}: {words}), offline: RASMC's fault-phase max position error "
+              f"{worst:.3f} m (README, Results).")
     print(f"\nMetrics JSON and figures: {OUT}/")
     return 0
 

@@ -75,6 +75,12 @@ def test_papers_printed_gains_diverge_when_the_torque_saturates() -> None:
     lifted = dataclasses.replace(limited, limits=dataclasses.replace(limited.limits,
                                                                      torque_max_nm=PAPER.limits.torque_max_nm))
     assert _phase_max(_helix(lifted), 10.0, 20.0) < 0.07
+    # A faster reaching gain does not save it (measured fault-phase max 29, 30, 2.4 m).
+    for a_gain in (5.0, 10.0, 20.0):
+        rasmc = limited.controllers.rasmc
+        gains = dataclasses.replace(rasmc, attitude=dataclasses.replace(rasmc.attitude, a=(a_gain,) * 3))
+        faster = dataclasses.replace(limited, controllers=dataclasses.replace(limited.controllers, rasmc=gains))
+        assert _phase_max(_helix(faster), 10.0, 20.0) > 1.0
 
 
 def _roll_excitation(profile, true_k1: float, seconds: float) -> list[float]:
