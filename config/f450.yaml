@@ -16,6 +16,9 @@ vehicle:
   # Normalised thrust here is linear in thrust (rasmc_offboard.frames): hover / full thrust =
   # 14.72 N / 39.7 N (plant below). Not PX4's throttle, which is not linear in thrust (0.46-0.58, f450-params).
   hover_thrust_normalised: 0.37
+  # Quad-X geometry for ftrasmc's motor-fault estimate: as plant.f450 (arm; torque/thrust = 1.87e-7 / 1.1e-5).
+  arm_length_m: 0.225
+  rotor_torque_ratio_m: 0.017
 loops:
   position_hz: 50       # paper Sec. 4.2
   attitude_hz: 200      # paper Sec. 4.2
@@ -74,6 +77,40 @@ controllers:
       sigma_initial: [0.0, 0.0, 0.0]
       sigma_max: [20.0, 20.0, 4.0]
       deadzone: 0.0
+  ftrasmc:
+    # Fault-tolerant RASMC (docs/ft-rasmc.md). Every gain is per unit of mass or inertia, so the position
+    # surfaces, adaptation and leakage are config/paper_tuned.yaml's unchanged. What differs, and why:
+    # - observer bandwidths: this profile's sensor noise (position 5 mm, attitude 3 mrad) sets them. Searched
+    #   on position {6, 10, 14} x attitude {15, 20, 30} rad/s over motor_loss_30, wind_gust and
+    #   prototype_circle (the issue's F450 benchmark set): every point with position <= 10 beats the best
+    #   baseline in every phase; 14 loses motor_loss_30's nominal phase (noise). Picked 8 and 20.
+    # - attitude surfaces: RASMC's (10, 20) for this airframe (below), the motors' 33 rad/s above them.
+    # - drag projections: 3x this vehicle's drag per unit mass / inertia (0.17 /s, 0.67 /s).
+    position:
+      c: [3.5, 3.5, 3.5]
+      h: [3.5, 3.5, 3.5]
+      b: [0.5, 0.5, 0.5]
+      observer_bandwidth_rad_s: [8.0, 8.0, 8.0]
+      gamma: [0.02, 0.02, 0.02]
+      drag_leak: 0.2
+      drag_max_per_s: [0.5, 0.5, 0.5]
+      lam: [0.3, 0.3, 0.3]
+      sigma_leak: 1.0
+      sigma_max: [2.0, 2.0, 2.0]
+      lag_lumped_max_rad: 0.05
+      lag_phase_in_s: 0.5
+    attitude:
+      c: [10.0, 10.0, 10.0]
+      a: [20.0, 20.0, 20.0]
+      b: [0.5, 0.5, 0.5]
+      observer_bandwidth_rad_s: [20.0, 20.0, 20.0]
+      gamma: [0.02, 0.02, 0.02]
+      drag_leak: 0.2
+      drag_max_per_s: [2.0, 2.0, 2.0]
+      lam: [0.3, 0.3, 0.3]
+      sigma_leak: 1.0
+      sigma_max: [4.0, 4.0, 4.0]
+      fault_time_constant_s: 0.1
   # Baselines: the same limits, command filter and feed-forward as RASMC where the method has one, and
   # the procedure of config/paper.yaml with this vehicle's plant: bandwidths (w_p, w_a) searched on
   # w_p in {1, 1.5, 2, 2.5, 3, 3.5, 4} x w_a in {5, 8, 10, 12, 15, 20, 25} rad/s with the cascade rule

@@ -55,6 +55,34 @@ controllers:
       sigma_initial: [0.0, 0.0, 0.0]
       sigma_max: [10.0, 10.0, 10.0]
       deadzone: 0.0
+  ftrasmc:
+    # Not the paper's: the fault-tolerant RASMC beside it (docs/ft-rasmc.md), with the gains chosen on
+    # config/paper_tuned.yaml (see there). Every gain is per unit of mass or inertia.
+    position:
+      c: [3.5, 3.5, 3.5]
+      h: [3.5, 3.5, 3.5]
+      b: [0.5, 0.5, 0.5]
+      observer_bandwidth_rad_s: [40.0, 40.0, 40.0]
+      gamma: [0.02, 0.02, 0.02]
+      drag_leak: 0.2
+      drag_max_per_s: [0.1, 0.1, 0.1]   # 6x the paper's drag per unit mass (0.017 /s)
+      lam: [0.3, 0.3, 0.3]
+      sigma_leak: 1.0
+      sigma_max: [2.0, 2.0, 2.0]
+      lag_lumped_max_rad: 0.05
+      lag_phase_in_s: 0.5
+    attitude:
+      c: [30.0, 30.0, 30.0]
+      a: [60.0, 60.0, 60.0]
+      b: [0.5, 0.5, 0.5]
+      observer_bandwidth_rad_s: [100.0, 100.0, 100.0]
+      gamma: [0.02, 0.02, 0.02]
+      drag_leak: 0.2
+      drag_max_per_s: [0.1, 0.1, 0.1]   # 10x the paper's largest, k2 / Iyy = 0.011 /s
+      lam: [0.3, 0.3, 0.3]
+      sigma_leak: 1.0
+      sigma_max: [4.0, 4.0, 4.0]
+      fault_time_constant_s: 0.1
   # Baselines. Same limits, same command filter and the same reference feed-forward as RASMC where the
   # method has one (trajectory acceleration on position, the filter's angle/rate/acceleration on attitude;
   # the PX4-style PID uses neither filter nor attitude feed-forward, as PX4 does not).

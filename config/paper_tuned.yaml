@@ -21,3 +21,40 @@ controllers:
       c: [30.0, 30.0, 30.0]
       a: [60.0, 60.0, 60.0]
       sigma_max: [4.0, 4.0, 4.0]
+  ftrasmc:
+    # Fault-tolerant RASMC (docs/ft-rasmc.md): the paper's surfaces and drag laws plus a disturbance observer,
+    # leakage and saturation-frozen adaptation; every gain per unit of mass or inertia. Chosen by hand-run
+    # grids on paper_helix (paper plant, this profile), judged by the worst ratio, over the three phases,
+    # of its max and RMS position error to the best baseline's:
+    # - position c = h = 3.5: the error dynamics (s + 3.5)^2 of LQR's pick; observer bandwidth in
+    #   {12, 20, 30, 40, 60}: 12-20 cannot follow the 1.5 Hz disturbance (it loses the disturbance phase),
+    #   60 loses the start transient; 40 picked;
+    # - lag_lumped_max_rad in {0, 0.02, 0.05, 0.1} x lag_phase_in_s in {0.5, 1, 2}: 0 leaves the inner loop's
+    #   lag uncompensated (nominal RMS 0.013 m against LQR's 0.010), 0.1 loses the fault phase; 0.05, 0.5 picked;
+    # - drag gamma 0.5 ran the z drag estimate to its projection in the 3.6 m start; 0.02 does not.
+    # - attitude: RASMC's surfaces of this profile (c = 30, a = 60); observer bandwidth ADRC's (100 rad/s).
+    position:
+      c: [3.5, 3.5, 3.5]
+      h: [3.5, 3.5, 3.5]
+      b: [0.5, 0.5, 0.5]
+      observer_bandwidth_rad_s: [40.0, 40.0, 40.0]
+      gamma: [0.02, 0.02, 0.02]
+      drag_leak: 0.2
+      drag_max_per_s: [0.1, 0.1, 0.1]   # 6x the paper's drag per unit mass (0.017 /s)
+      lam: [0.3, 0.3, 0.3]
+      sigma_leak: 1.0
+      sigma_max: [2.0, 2.0, 2.0]
+      lag_lumped_max_rad: 0.05
+      lag_phase_in_s: 0.5
+    attitude:
+      c: [30.0, 30.0, 30.0]
+      a: [60.0, 60.0, 60.0]
+      b: [0.5, 0.5, 0.5]
+      observer_bandwidth_rad_s: [100.0, 100.0, 100.0]
+      gamma: [0.02, 0.02, 0.02]
+      drag_leak: 0.2
+      drag_max_per_s: [0.1, 0.1, 0.1]   # 10x the paper's largest, k2 / Iyy = 0.011 /s
+      lam: [0.3, 0.3, 0.3]
+      sigma_leak: 1.0
+      sigma_max: [4.0, 4.0, 4.0]
+      fault_time_constant_s: 0.1

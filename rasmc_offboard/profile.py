@@ -16,6 +16,7 @@ from typing import Any
 from rasmc_offboard import config
 from rasmc_offboard.config import bounds
 from rasmc_offboard.controllers.adrc import AdrcGains
+from rasmc_offboard.controllers.ftrasmc import FtRasmcGains
 from rasmc_offboard.controllers.lqr import LqrGains
 from rasmc_offboard.controllers.pid import PidGains
 from rasmc_offboard.controllers.rasmc import RasmcGains
@@ -35,6 +36,9 @@ class Vehicle:
     drag_rotational_nms_rad: Vec3 = field(metadata=bounds(ge=0.0))  # k1, k2, k3
     gravity_mps2: float = field(default=9.81, metadata=bounds(gt=0.0))  # g
     hover_thrust_normalised: float = field(default=0.5, metadata=bounds(gt=0.0, lt=1.0))
+    # Quad-X geometry for the motor-fault estimate (ftrasmc); absent on the paper's model, which has no motors.
+    arm_length_m: float | None = field(default=None, metadata=bounds(gt=0.0))
+    rotor_torque_ratio_m: float | None = field(default=None, metadata=bounds(gt=0.0))  # yaw torque / thrust
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,7 @@ class CommandFilter:
 @dataclass(frozen=True)
 class Controllers:
     rasmc: RasmcGains = field(default_factory=RasmcGains)
+    ftrasmc: FtRasmcGains = field(default_factory=FtRasmcGains)
     adrc: AdrcGains = field(default_factory=AdrcGains)
     lqr: LqrGains = field(default_factory=LqrGains)
     pid: PidGains = field(default_factory=PidGains)

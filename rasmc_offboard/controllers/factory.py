@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from rasmc_offboard.config import InputError
 from rasmc_offboard.controllers.adrc import AdrcAttitude, AdrcPosition
+from rasmc_offboard.controllers.allocation import QuadXAllocation
 from rasmc_offboard.controllers.base import CommandFilter, DualLoop, ThrustLimits
+from rasmc_offboard.controllers.ftrasmc import make_ftrasmc
 from rasmc_offboard.controllers.lqr import LqrAttitude, LqrPosition
 from rasmc_offboard.controllers.pid import PidAttitude, PidPosition
 from rasmc_offboard.controllers.rasmc import RasmcAttitude, RasmcPosition
 from rasmc_offboard.profile import Profile
 
-CONTROLLERS = ("rasmc", "adrc", "lqr", "pid")
+CONTROLLERS = ("rasmc", "ftrasmc", "adrc", "lqr", "pid")
 
 
 def thrust_limits(profile: Profile) -> ThrustLimits:
@@ -34,6 +36,13 @@ def make_controller(name: str, profile: Profile) -> DualLoop:
             RasmcAttitude(gains.attitude, v.inertia_kgm2, profile.limits.torque_max_nm, command_filter(profile),
                           loops.attitude_hz),
         )
+    if name == "ftrasmc":
+        allocation = (QuadXAllocation(v.arm_length_m, v.rotor_torque_ratio_m)
+                      if v.arm_length_m is not None and v.rotor_torque_ratio_m is not None else None)
+        return make_ftrasmc(profile.controllers.ftrasmc, v.mass_kg, v.inertia_kgm2, v.drag_translational_ns_m,
+                            v.drag_rotational_nms_rad, v.gravity_mps2, thrust_limits(profile),
+                            profile.limits.torque_max_nm, command_filter(profile), loops.position_hz,
+                            loops.attitude_hz, allocation)
     if name == "adrc":
         gains = profile.controllers.adrc
         return DualLoop(
