@@ -72,10 +72,10 @@ controllers:
       lag_lumped_max_rad: 0.05
       lag_phase_in_s: 0.5
     attitude:
-      c: [30.0, 30.0, 30.0]
-      a: [60.0, 60.0, 60.0]
+      c: [25.0, 25.0, 25.0]
+      a: [40.0, 40.0, 40.0]
       b: [0.5, 0.5, 0.5]
-      observer_bandwidth_rad_s: [100.0, 100.0, 100.0]
+      observer_bandwidth_rad_s: [50.0, 50.0, 50.0]
       gamma: [0.02, 0.02, 0.02]
       drag_leak: 0.2
       drag_max_per_s: [0.1, 0.1, 0.1]   # 10x the paper's largest, k2 / Iyy = 0.011 /s

@@ -32,7 +32,10 @@ controllers:
     # - lag_lumped_max_rad in {0, 0.02, 0.05, 0.1} x lag_phase_in_s in {0.5, 1, 2}: 0 leaves the inner loop's
     #   lag uncompensated (nominal RMS 0.013 m against LQR's 0.010), 0.1 loses the fault phase; 0.05, 0.5 picked;
     # - drag gamma 0.5 ran the z drag estimate to its projection in the 3.6 m start; 0.02 does not.
-    # - attitude: RASMC's surfaces of this profile (c = 30, a = 60); observer bandwidth ADRC's (100 rad/s).
+    # - attitude (c, a) in {(30, 60), (25, 50), (20, 60), (25, 40), (20, 40), (15, 30), (10, 20)} x observer
+    #   {30, 50, 100}, each also flown with 5, 10, 15 and 20 ms of state latency (run_offline's sensor delay
+    #   line): RASMC's (30, 60) wins without latency and diverges with 5 ms; (25, 40), observer 50 rad/s, is
+    #   the fastest that beats every baseline without latency and survives 10 ms (LQR: 10 ms too).
     position:
       c: [3.5, 3.5, 3.5]
       h: [3.5, 3.5, 3.5]
@@ -47,10 +50,10 @@ controllers:
       lag_lumped_max_rad: 0.05
       lag_phase_in_s: 0.5
     attitude:
-      c: [30.0, 30.0, 30.0]
-      a: [60.0, 60.0, 60.0]
+      c: [25.0, 25.0, 25.0]
+      a: [40.0, 40.0, 40.0]
       b: [0.5, 0.5, 0.5]
-      observer_bandwidth_rad_s: [100.0, 100.0, 100.0]
+      observer_bandwidth_rad_s: [50.0, 50.0, 50.0]
       gamma: [0.02, 0.02, 0.02]
       drag_leak: 0.2
       drag_max_per_s: [0.1, 0.1, 0.1]   # 10x the paper's largest, k2 / Iyy = 0.011 /s

@@ -69,10 +69,10 @@ class FtRasmcPositionGains:
 class FtRasmcAttitudeGains:
     """Per axis roll, pitch, yaw; every gain per unit inertia."""
 
-    c: Vec3 = field(default=(30.0, 30.0, 30.0), metadata=POSITIVE)
-    a: Vec3 = field(default=(60.0, 60.0, 60.0), metadata=NONNEG)
+    c: Vec3 = field(default=(25.0, 25.0, 25.0), metadata=POSITIVE)
+    a: Vec3 = field(default=(40.0, 40.0, 40.0), metadata=NONNEG)
     b: Vec3 = field(default=(0.5, 0.5, 0.5), metadata=POSITIVE)  # rad/s
-    observer_bandwidth_rad_s: Vec3 = field(default=(100.0, 100.0, 100.0), metadata=POSITIVE)
+    observer_bandwidth_rad_s: Vec3 = field(default=(50.0, 50.0, 50.0), metadata=POSITIVE)
     gamma: Vec3 = field(default=(0.02, 0.02, 0.02), metadata=NONNEG)  # 1/rad^2
     drag_leak: float = field(default=0.2, metadata=NONNEG)  # (rad/s)^2
     drag_max_per_s: Vec3 = field(default=(0.1, 0.1, 0.1), metadata=NONNEG)  # projection on drag / inertia
