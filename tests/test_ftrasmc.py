@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections import deque
 
 import numpy as np
 import pytest
@@ -169,3 +170,24 @@ def test_reset_restores_the_initial_estimates() -> None:
     assert ctrl.estimates() != first
     ctrl.reset()
     assert ctrl.estimates() == first
+
+
+def test_ftrasmc_survives_10_ms_of_latency() -> None:
+    """paper_helix with the state 10 ms late (two attitude ticks): still within 8 cm; the paper's RASMC diverges."""
+    def delayed(ticks: int):
+        line: deque[VehicleState] = deque()
+
+        def sensor(state: VehicleState) -> VehicleState:
+            line.append(state)
+            return line.popleft() if len(line) > ticks else line[0]
+        return sensor
+
+    scn = load_scenario("paper_helix")
+    for controller, bound in (("ftrasmc", 0.08), ("rasmc", None)):
+        a = run_offline(scn, TUNED, controller, "paper", sensor=delayed(2), estimates=False).record.arrays()
+        error = np.linalg.norm(a["reference"][:, :3] - a["state"][:, :3], axis=1)
+        late = error[a["t"] >= 5.0].max()
+        if bound is None:
+            assert late > 1.0  # measured 22 m
+        else:
+            assert late < bound  # measured 0.053 m
