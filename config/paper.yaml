@@ -17,13 +17,14 @@ loops:
   attitude_hz: 200      # paper Sec. 4.2
   physics_dt_s: 0.001
 limits:
-  # The paper has no actuator limits. The schema needs a value for each, so each is set where it never
-  # acts on paper_helix (measured: tests/test_paper_profile.py checks no controller reaches any of them).
-  # The limits this project flew before (torque 50 N m) are the separate profile paper_limited.yaml.
-  tilt_max_rad: 1.4               # 80 deg: the schema's ceiling is 1.5; never reached on paper_helix
+  # The paper has no actuator limits. The schema needs a value for each, so each is set where no
+  # controller reaches it on paper_helix (largest commanded, any controller: tilt 0.96 rad, thrust 66 N,
+  # torque 4.3 kN m; test_papers_printed_gains_fly_the_helix_without_limits in tests/test_rasmc.py
+  # checks RASMC's margin). The limits this project flew before (torque 50 N m) are paper_limited.yaml.
+  tilt_max_rad: 1.4               # 80 deg: the schema's ceiling is 1.5
   thrust_min_n: 0.0
-  thrust_max_n: 100000.0            # effectively unlimited
-  torque_max_nm: [100000.0, 100000.0, 100000.0]   # effectively unlimited (8e4 rad/s^2 on 1.25 kg m^2)
+  thrust_max_n: 100.0             # 8.5x weight; also the bridge's full thrust (hover = 0.118) on this profile
+  torque_max_nm: [10000.0, 10000.0, 10000.0]   # 8000 rad/s^2 on 1.25 kg m^2
   vertical_accel_min_mps2: 0.001  # u_z > 0 only: Eq. 48-49 need it (the paper divides by u_z)
 command_filter:
   natural_frequency_rad_s: 80.0   # paper silent; critically damped; lag 25 ms at the 1.5 Hz disturbance

@@ -169,6 +169,10 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
     for event in result["events"]:
         print(f"event t={event.get('t')}: {event.get('event')} "
               + " ".join(f"{k}={v}" for k, v in event.items() if k not in ("t", "event")))
+    from rasmc_offboard.fault_estimate_report import motor_fault_lines
+
+    for line in motor_fault_lines(result["motor_faults"]):
+        print(line)
     out = Path(args.out)
     _write_json(str(out / "report.json"), _clean(result))
     if record.t:

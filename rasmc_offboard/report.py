@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from rasmc_offboard import metrics
+from rasmc_offboard.fault_estimate_report import injected_motor_faults, motor_fault_estimates
 from rasmc_offboard.flight_log import LogContents, read_flight_log
 from rasmc_offboard.flight_record import FlightRecord
 
@@ -40,4 +41,5 @@ def build_report(path: str | Path) -> tuple[dict[str, Any], FlightRecord, LogCon
         result.update(metrics.compute_phases(record, phases, h.get("first_event_s", float("inf")), dt, 0.0))
     result["events"] = [{k: v for k, v in e.items() if k != "kind"} for e in log.events if e.get("event") != "summary"]
     result["fault_events"] = [e for e in result["events"] if e.get("event", "").startswith("fault")]
+    result["motor_faults"] = motor_fault_estimates(record, injected_motor_faults(log))
     return result, record, log

@@ -32,6 +32,8 @@ from sim_bridge.modes import PERSONALITIES
 from sim_bridge.plant import make_plant
 from sim_bridge.telemetry import GCS_RATES, ONBOARD_RATES, Streams, Telemetry
 
+# Without --config: the plant's profile, with limits for the simulated autopilot (paper.yaml has none).
+DEFAULT_PROFILE = {"paper": "paper_limited"}
 INNER_HZ_MIN = 250.0  # the floor for the inner loop; PX4 SITL runs its rate loop at 250 Hz
 RESYNC_S = 0.25  # further behind the wall clock than this, pacing gives up catching up
 POLL_MAX_S = 0.05
@@ -69,7 +71,7 @@ def gcs_ports(instance: int) -> tuple[int, int]:
 class Bridge:
     def __init__(self, opts: BridgeOptions) -> None:
         self.opts = opts
-        profile = load_profile(opts.config or opts.plant)
+        profile = load_profile(opts.config or DEFAULT_PROFILE.get(opts.plant, opts.plant))
         scenario = load_scenario(opts.scenario) if opts.scenario else empty_scenario()
         self.scenario = scenario
         plant = make_plant(opts.plant, profile, scenario)

@@ -60,8 +60,8 @@ def test_papers_printed_gains_fly_the_helix_without_limits() -> None:
     lim = PAPER.limits
     # The profile's limits are there for the schema only: the flight never reaches one.
     assert tilt.max() < 0.9 * lim.tilt_max_rad
-    assert a["thrust_n"].max() < 0.01 * lim.thrust_max_n
-    assert (np.abs(a["torques_nm"]).max(axis=0) < 0.1 * np.asarray(lim.torque_max_nm)).all()
+    assert a["thrust_n"].max() < 0.5 * lim.thrust_max_n
+    assert (np.abs(a["torques_nm"]).max(axis=0) < 0.5 * np.asarray(lim.torque_max_nm)).all()
 
 
 def test_papers_printed_gains_diverge_when_the_torque_saturates() -> None:
