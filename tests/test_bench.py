@@ -5,13 +5,14 @@ from __future__ import annotations
 import pytest
 
 from rasmc_offboard import bench, cli
+from rasmc_offboard.controllers.factory import CONTROLLERS
 
 SLOW = ("offline", "sitl", "latency", "campaign", "vectorised", "memory", "bridge")
 
 
 def test_fast_sections_return_numbers_and_skipped_ones_are_null() -> None:
     results = bench.run_benchmarks(quick=True, skip=SLOW)
-    assert set(results["controller_step_us"]) == {"rasmc", "adrc", "lqr", "pid"}
+    assert set(results["controller_step_us"]) == set(CONTROLLERS)
     assert all(v > 0.0 for v in results["controller_step_us"].values())
     assert all(v > 0.0 for v in results["plant_step_us"].values())
     for key in ("offline_rtf", "sitl_lockstep_rtf", "latency_ms", "campaign_1000_wall_s",
