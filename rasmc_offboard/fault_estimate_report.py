@@ -36,11 +36,17 @@ def injected_motor_faults(log: LogContents) -> list[dict[str, Any]]:
             effectiveness = {"loss": f.effectiveness, "off": 0.0}.get(f.kind)
             out.append({"motor": f.motor, "effectiveness": effectiveness, "t_s": f.start_s, "end_s": f.end_s,
                         "source": f"scenario {name}: {f.kind}"})
+    open_faults: dict[int, dict[str, Any]] = {}
     for e in log.events:
-        if e.get("event") == "fault_plan" and e.get("what") == "fired" and e.get("motor") is not None:
+        if e.get("event") != "fault_plan" or e.get("motor") is None:
+            continue
+        if e.get("what") == "fired":
             effectiveness = 0.0 if e.get("fault") == "motor_off" else None
-            out.append({"motor": e["motor"], "effectiveness": effectiveness, "t_s": e.get("t"), "end_s": None,
-                        "source": f"fault plan: {e.get('fault')}"})
+            open_faults[e["motor"]] = {"motor": e["motor"], "effectiveness": effectiveness, "t_s": e.get("t"),
+                                       "end_s": None, "source": f"fault plan: {e.get('fault')}"}
+            out.append(open_faults[e["motor"]])
+        elif e.get("what") in ("ended", "stopped", "abort") and e["motor"] in open_faults:
+            open_faults.pop(e["motor"])["end_s"] = e.get("t")
     return out
 
 

@@ -1,0 +1,38 @@
+"""``report``'s motor-fault section: the ftrasmc estimate against the faults that were injected."""
+
+from __future__ import annotations
+
+from rasmc_offboard.fault_estimate_report import injected_motor_faults, motor_fault_estimates, motor_fault_lines
+from rasmc_offboard.flight_log import LogContents
+from rasmc_offboard.offline import run_offline
+from rasmc_offboard.profile import load_profile
+from rasmc_offboard.scenario import load_scenario
+
+
+def test_the_report_names_the_motor_the_scenario_injected() -> None:
+    record = run_offline(load_scenario("motor_loss_30"), load_profile("f450"), "ftrasmc", "f450").record
+    log = LogContents(header={"scenario": "motor_loss_30"})
+    injected = injected_motor_faults(log)
+    assert [(f["motor"], f["effectiveness"], f["t_s"]) for f in injected] == [(1, 0.7, 10.0)]
+    summary = motor_fault_estimates(record, injected)
+    (fault,) = summary["faults"]
+    assert fault["named_motor"] == 1
+    assert abs(fault["estimate"] - 0.7) < 0.05
+    assert fault["seen_after_s"] < 0.5
+    assert fault["within_tolerance_after_s"] < 1.0
+    assert fault["healthy_min"] > 0.9
+    lines = motor_fault_lines(summary)
+    assert any("estimate names motor 1" in line for line in lines)
+
+
+def test_a_fault_plan_event_is_an_injected_fault_and_no_estimate_means_no_section() -> None:
+    log = LogContents(header={"scenario": "hover"},
+                      events=[{"kind": "event", "event": "fault_plan", "t": 8.0, "what": "fired", "fault": "motor_off",
+                               "motor": 2},
+                              {"kind": "event", "event": "fault_plan", "t": 8.5, "what": "ended", "fault": "motor_off",
+                               "motor": 2}])
+    assert injected_motor_faults(log) == [{"motor": 2, "effectiveness": 0.0, "t_s": 8.0, "end_s": 8.5,
+                                           "source": "fault plan: motor_off"}]
+    record = run_offline(load_scenario("hover"), load_profile("f450"), "lqr", "f450").record
+    assert motor_fault_estimates(record, injected_motor_faults(log)) == {}
+    assert motor_fault_lines({}) == []
