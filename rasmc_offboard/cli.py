@@ -88,6 +88,16 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
+def cmd_paper_figures(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from rasmc_offboard.experiment import prepare
+    from rasmc_offboard.paper_figures import paper_figures
+
+    exp = prepare(args.scenario, args.plant, args.config)
+    for path in paper_figures(exp.scenario, exp.profile, args.controllers, exp.plant, args.out, _command_line(argv)):
+        print(f"figure: {path}")
+    return 0
+
+
 def cmd_check_config(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rasmc_offboard.profile import Profile, profile_data
     from rasmc_offboard.scenario import Scenario
@@ -222,8 +232,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("compare", help="fly a scenario offline with every controller")
     _add_experiment_options(p)
     p.add_argument("--controllers", nargs="+", choices=CONTROLLERS, default=list(CONTROLLERS),
-                   help="which controllers (default: all four)")
+                   help="which controllers (default: all)")
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("paper-figures", help="the paper's Figures 3-8 (and error against time) from offline runs")
+    p.add_argument("--scenario", default="paper_helix")
+    p.add_argument("--plant", choices=("paper", "f450"), help="plant to fly (default: the scenario's)")
+    p.add_argument("--config", default="paper_tuned", help="vehicle profile (default: paper_tuned)")
+    p.add_argument("--controllers", nargs="+", choices=CONTROLLERS, default=["rasmc", "ftrasmc", "adrc", "lqr"])
+    p.add_argument("--out", required=True, metavar="DIR", help="write the PNG figures here")
+    p.set_defaults(func=cmd_paper_figures)
 
     p = sub.add_parser("check-config",
                        help="validate a profile, scenario or fault-plan YAML (exit 2 and one line per problem)")
