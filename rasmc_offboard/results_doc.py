@@ -35,6 +35,7 @@ COMMAND = "make results"
 PROFILE_FOR = {"paper": "paper_tuned", "f450": "f450"}
 TELEMETRY_INSTANCE, OVERRIDE_INSTANCE = 83, 84  # clear of the tests' ports (bench.py)
 SWEEP_HZ = (0.2, 0.35, 0.6, 1.0, 1.5, 2.5, 4.0, 6.0, 10.0)
+BASELINES = ("adrc", "lqr", "pid")
 SWEEP_ACCEL = 1.0  # m/s^2 on x: the paper's d_i amplitude
 SWEEPS = {"paper": "paper", "paper_tuned": "paper", "f450": "f450"}  # profile -> plant
 CAMPAIGNS = (("paper_helix", "paper", "paper_tuned", 250), ("motor_loss_30", "f450", "f450", 100))
@@ -228,6 +229,13 @@ def claims_section(m: Measured) -> list[str]:
                 < min(setup.run(c)["phases"][p]["pos_err_rms_m"] for c in ("adrc", "lqr"))]
         return f"{setup.scenario}: lower RMS than both in {len(wins)} of {len(ours)} phases", len(wins) == len(ours)
 
+    def ft_better(setup: Setup) -> Cell:
+        ours = setup.run("ftrasmc")["phases"]
+        wins = [p for p in ours if all(ours[p][k] < min(setup.run(c)["phases"][p][k] for c in BASELINES)
+                                       for k in ("pos_err_max_m", "pos_err_rms_m"))]
+        return (f"{setup.scenario}: lower max and RMS than every baseline in {len(wins)} of {len(ours)} phases",
+                len(wins) == len(ours))
+
     def per_column(label: str, cell: Callable[[Setup], Cell], extras: Sequence[Setup] = ()) -> None:
         rows.append((label, [cell(x) for x in helix], [cell(x) for x in extras]))
 
@@ -241,6 +249,8 @@ def claims_section(m: Measured) -> list[str]:
                (motor,))
     per_column("disturbance rejection bandwidth 3x that of ADRC and LQR (sweep below)", rejection_bandwidth)
     per_column("RASMC tracks better than ADRC and LQR (position RMS, per phase)", better, (motor,))
+    per_column("(not the paper's) FT-RASMC tracks better than ADRC, LQR and PID (position max and RMS, per phase)",
+               ft_better, (motor, circle, gusts))
 
     value = circle.run("rasmc")["phases"]["tracking"]["pos_err_max_m"]
     no_wind = ("no wind model", True)
