@@ -99,6 +99,7 @@ controllers:
       sigma_max: [2.0, 2.0, 2.0]
       lag_lumped_max_rad: 0.05
       lag_phase_in_s: 0.5
+      surface_authority: 0.5   # beyond the knee 2 A / c^2 the surface brakes with half the tilt authority
     attitude:
       c: [10.0, 10.0, 10.0]
       a: [20.0, 20.0, 20.0]
@@ -111,6 +112,7 @@ controllers:
       sigma_leak: 1.0
       sigma_max: [4.0, 4.0, 4.0]
       fault_time_constant_s: 0.1
+      surface_authority: 0.5   # beyond the knee the surface brakes with half the torque authority
   # Baselines: the same limits, command filter and feed-forward as RASMC where the method has one, and
   # the procedure of config/paper.yaml with this vehicle's plant: bandwidths (w_p, w_a) searched on
   # w_p in {1, 1.5, 2, 2.5, 3, 3.5, 4} x w_a in {5, 8, 10, 12, 15, 20, 25} rad/s with the cascade rule

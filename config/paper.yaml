@@ -72,6 +72,7 @@ controllers:
       sigma_max: [2.0, 2.0, 2.0]
       lag_lumped_max_rad: 0.05
       lag_phase_in_s: 0.5
+      surface_authority: 0.5   # beyond the knee 2 A / c^2 the surface brakes with half the tilt authority
     attitude:
       c: [25.0, 25.0, 25.0]
       a: [40.0, 40.0, 40.0]
@@ -84,6 +85,7 @@ controllers:
       sigma_leak: 1.0
       sigma_max: [4.0, 4.0, 4.0]
       fault_time_constant_s: 0.1
+      surface_authority: 0.5   # beyond the knee the surface brakes with half the torque authority
   # Baselines. Same limits, same command filter and the same reference feed-forward as RASMC where the
   # method has one (trajectory acceleration on position, the filter's angle/rate/acceleration on attitude;
   # the PX4-style PID uses neither filter nor attitude feed-forward, as PX4 does not).

@@ -36,6 +36,11 @@ controllers:
     #   {30, 50, 100}, each also flown with 5, 10, 15 and 20 ms of state latency (run_offline's sensor delay
     #   line): RASMC's (30, 60) wins without latency and diverges with 5 ms; (25, 40), observer 50 rad/s, is
     #   the fastest that beats every baseline without latency and survives 10 ms (LQR: 10 ms too).
+    # - surface_authority in {0, 0.3, 0.5} per loop, by 20-draw campaigns (seed 0, paper_helix): with the
+    #   paper's linear surface everywhere 18 of 20 draws crash in the start transient (the torque-limited
+    #   attitude cannot brake from the sliding motion e' = -c e); 0.5 on both loops, 0 of 20, and paper_helix
+    #   still beats every baseline. What still fails those draws is the observers' bandwidth against their
+    #   sensor noise: see paper_tuned_noisy.yaml.
     position:
       c: [3.5, 3.5, 3.5]
       h: [3.5, 3.5, 3.5]
@@ -49,6 +54,7 @@ controllers:
       sigma_max: [2.0, 2.0, 2.0]
       lag_lumped_max_rad: 0.05
       lag_phase_in_s: 0.5
+      surface_authority: 0.5   # beyond the knee 2 A / c^2 the surface brakes with half the tilt authority
     attitude:
       c: [25.0, 25.0, 25.0]
       a: [40.0, 40.0, 40.0]
@@ -61,3 +67,4 @@ controllers:
       sigma_leak: 1.0
       sigma_max: [4.0, 4.0, 4.0]
       fault_time_constant_s: 0.1
+      surface_authority: 0.5   # beyond the knee the surface brakes with half the torque authority

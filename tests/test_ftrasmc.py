@@ -172,8 +172,12 @@ def test_reset_restores_the_initial_estimates() -> None:
     assert ctrl.estimates() == first
 
 
-def test_ftrasmc_survives_10_ms_of_latency() -> None:
-    """paper_helix with the state 10 ms late (two attitude ticks): still within 8 cm; the paper's RASMC diverges."""
+def test_ftrasmc_survives_15_ms_of_latency() -> None:
+    """paper_helix with the state 15 ms late (three attitude ticks): within 7 cm after the start.
+
+    The bounded surface is what carries the torque-limited start through: with the paper's linear surface
+    everywhere (``surface_authority: 0``) the same flight is off by metres, as is the paper's RASMC.
+    """
     def delayed(ticks: int):
         line: deque[VehicleState] = deque()
 
@@ -182,12 +186,30 @@ def test_ftrasmc_survives_10_ms_of_latency() -> None:
             return line.popleft() if len(line) > ticks else line[0]
         return sensor
 
-    scn = load_scenario("paper_helix")
-    for controller, bound in (("ftrasmc", 0.08), ("rasmc", None)):
-        a = run_offline(scn, TUNED, controller, "paper", sensor=delayed(2), estimates=False).record.arrays()
+    def worst(profile: Profile, controller: str) -> float:
+        a = run_offline(load_scenario("paper_helix"), profile, controller, "paper", sensor=delayed(3),
+                        estimates=False).record.arrays()
         error = np.linalg.norm(a["reference"][:, :3] - a["state"][:, :3], axis=1)
-        late = error[a["t"] >= 5.0].max()
-        if bound is None:
-            assert late > 1.0  # measured 22 m
-        else:
-            assert late < bound  # measured 0.053 m
+        return float(error[a["t"] >= 2.0].max())
+
+    assert worst(TUNED, "ftrasmc") < 0.07  # measured 0.068 m
+    g = TUNED.controllers.ftrasmc
+    linear = dataclasses.replace(g, position=dataclasses.replace(g.position, surface_authority=0.0),
+                                 attitude=dataclasses.replace(g.attitude, surface_authority=0.0))
+    assert worst(dataclasses.replace(TUNED, controllers=dataclasses.replace(TUNED.controllers, ftrasmc=linear)),
+                 "ftrasmc") > 1.0  # measured 3.4 m
+    assert worst(TUNED, "rasmc") > 1.0
+
+
+def test_the_surface_is_the_papers_near_the_origin_and_brakes_within_its_authority_beyond() -> None:
+    ctrl = make_controller("ftrasmc", TUNED)
+    axis = ctrl.attitude.axes[0]
+    a, c = axis.accel_max, axis.c
+    assert a == pytest.approx(0.5 * TUNED.limits.torque_max_nm[0] / TUNED.vehicle.inertia_kgm2[0])
+    knee = 2.0 * a / (c * c)
+    _, s = axis.law(0.5 * knee, 0.1, 0.0)
+    assert s == pytest.approx(0.1 + c * 0.5 * knee)  # the paper's s = e' + c e
+    for e in (knee * (1 + 1e-9), 0.3, 1.0):
+        _, s = axis.law(e, 0.0, 0.0)
+        assert s == pytest.approx((2.0 * a * e) ** 0.5)  # on s = 0, e' = -sqrt(2 A e): stops with deceleration A
+    assert axis.law(knee, 0.0, 0.0)[1] == pytest.approx(c * knee)  # continuous at the knee

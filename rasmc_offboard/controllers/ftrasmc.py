@@ -63,6 +63,7 @@ class FtRasmcPositionGains:
     sigma_max: Vec3 = field(default=(2.0, 2.0, 2.0), metadata=NONNEG)  # m/s^2
     lag_lumped_max_rad: float = field(default=0.05, metadata=NONNEG)  # inner-loop lag the observer may lump
     lag_phase_in_s: float = field(default=0.5, metadata=POSITIVE)  # ... phased in after a saturation
+    surface_authority: float = field(default=0.5, metadata=bounds(ge=0.0, lt=1.0))  # 0: the paper's surface
 
 
 @dataclass(frozen=True)
@@ -80,6 +81,7 @@ class FtRasmcAttitudeGains:
     sigma_leak: float = field(default=1.0, metadata=NONNEG)
     sigma_max: Vec3 = field(default=(4.0, 4.0, 4.0), metadata=NONNEG)  # rad/s^2
     fault_time_constant_s: float = field(default=0.1, metadata=POSITIVE)  # motor-estimate smoothing
+    surface_authority: float = field(default=0.5, metadata=bounds(ge=0.0, lt=1.0))  # 0: the paper's surface
 
 
 @dataclass(frozen=True)
@@ -91,8 +93,8 @@ class FtRasmcGains:
 class _FtAxis:
     """One axis: surface, drag estimate ``kappa_hat``, bound ``sigma_hat`` and the disturbance observer."""
 
-    __slots__ = ("b", "c", "gain", "gamma", "kappa0", "kappa_hat", "kappa_leak", "kappa_max", "lam", "observer",
-                 "sigma_hat", "sigma_leak", "sigma_max")
+    __slots__ = ("accel_max", "b", "c", "gain", "gamma", "kappa0", "kappa_hat", "kappa_leak", "kappa_max", "lam",
+                 "observer", "sigma_hat", "sigma_leak", "sigma_max")
 
     def __init__(self, c: float, gain: float, b: float, observer: Eso, gamma: float, kappa_leak: float,
                  kappa0: float, kappa_max: float, lam: float, sigma_leak: float, sigma_max: float) -> None:
@@ -102,15 +104,27 @@ class _FtAxis:
         self.lam, self.sigma_leak, self.sigma_max = lam, sigma_leak, sigma_max
         self.kappa_hat = self.kappa0
         self.sigma_hat = 0.0
+        self.accel_max = 0.0  # set by the loop from its limits
 
     def reset(self) -> None:
         self.kappa_hat, self.sigma_hat = self.kappa0, 0.0
         self.observer.reset()
 
     def law(self, e: float, e_dot: float, rate: float) -> tuple[float, float]:
-        """``(c e' + gain s + kappa_hat rate - d_hat + sigma_hat tanh(s/b), s)``."""
-        s = e_dot + self.c * e
-        u = (self.c * e_dot + self.gain * s + self.kappa_hat * rate - self.observer.z3
+        """``(phi'(e) e' + gain s + kappa_hat rate - d_hat + sigma_hat tanh(s/b), s)``, ``s = e' + phi(e)``.
+
+        ``phi(e) = c e`` (the paper's surface) while ``|e| <= knee = 2 A / c^2``; beyond, the parabola
+        ``sign(e) sqrt(2 A |e|)`` (continuous at the knee), on which braking needs only ``A``, the share
+        of the channel's authority set aside for it. With ``A = 0`` the surface is the paper's everywhere.
+        """
+        a, c = self.accel_max, self.c
+        if a > 0.0 and abs(e) > 2.0 * a / (c * c):
+            root = math.sqrt(2.0 * a * abs(e))
+            phi, slope = math.copysign(root, e), a / root
+        else:
+            phi, slope = c * e, c
+        s = e_dot + phi
+        u = (slope * e_dot + self.gain * s + self.kappa_hat * rate - self.observer.z3
              + self.sigma_hat * math.tanh(s / self.b))
         return u, s
 
@@ -146,6 +160,10 @@ class FtRasmcPosition:
         self.mass = mass_kg
         self.gravity = gravity
         self.limits = limits
+        horizontal = gravity * math.tan(limits.tilt_max_rad)
+        vertical = min(limits.thrust_max_n / mass_kg - gravity, gravity - limits.vertical_accel_min_mps2)
+        for axis, authority in zip(self.axes, (horizontal, horizontal, vertical), strict=True):
+            axis.accel_max = g.surface_authority * max(0.0, authority)
         self.clock = LoopClock(rate_hz)
         self.saturated = (False, False, False)
         self.thrust_n = mass_kg * gravity
@@ -279,6 +297,8 @@ class FtRasmcAttitude:
                              g.drag_leak, drag_nms_rad[i] / inertia[i], g.drag_max_per_s[i], g.lam[i], g.sigma_leak,
                              g.sigma_max[i])
                      for i in range(3)]
+        for axis, tau, i in zip(self.axes, torque_max, inertia, strict=True):
+            axis.accel_max = g.surface_authority * tau / i
         ixx, iyy, izz = inertia
         self.inertia = inertia
         self.mass = mass_kg
