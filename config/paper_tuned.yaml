@@ -30,7 +30,8 @@ controllers:
     #   {12, 20, 30, 40, 60}: 12-20 cannot follow the 1.5 Hz disturbance (it loses the disturbance phase),
     #   60 loses the start transient; 40 picked;
     # - lag_lumped_max_rad in {0, 0.02, 0.05, 0.1} x lag_phase_in_s in {0.5, 1, 2}: 0 leaves the inner loop's
-    #   lag uncompensated (nominal RMS 0.013 m against LQR's 0.010), 0.1 loses the fault phase; 0.05, 0.5 picked;
+    #   lag uncompensated (nominal RMS 0.013 m against LQR's 0.010), 0.1 loses the fault phase; 0.05, 0.5 picked
+    #   (this grid and the next line: with the attitude gains then, (30, 60));
     # - drag gamma 0.5 ran the z drag estimate to its projection in the 3.6 m start; 0.02 does not.
     # - attitude (c, a) in {(30, 60), (25, 50), (20, 60), (25, 40), (20, 40), (15, 30), (10, 20)} x observer
     #   {30, 50, 100}, each also flown with 5, 10, 15 and 20 ms of state latency (run_offline's sensor delay
