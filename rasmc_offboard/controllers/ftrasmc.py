@@ -2,10 +2,11 @@
 
 Derivation, stability argument and sources: ``docs/ft-rasmc.md``. Per axis, with every gain an
 acceleration per unit error (so the numbers carry across airframes), ``e = ref - y``,
-``s = e' + c e``, the plant ``y'' = u - kappa y' + d`` (``kappa`` = drag / mass or / inertia,
-``d`` the lumped disturbance and fault, m/s^2 or rad/s^2):
+``s = e' + phi(e)`` with ``phi(e) = c e`` (the paper's surface) up to a knee and a braking parabola
+beyond it (``_FtAxis.law``), the plant ``y'' = u - kappa y' + d`` (``kappa`` = drag / mass or /
+inertia, ``d`` the lumped disturbance and fault, m/s^2 or rad/s^2):
 
-    u = ref'' + c e' + gain s + kappa_hat y' - d_hat + sigma_hat tanh(s / b)
+    u = ref'' + phi'(e) e' + gain s + kappa_hat y' - d_hat + sigma_hat tanh(s / b)
     kappa_hat' = gamma (y' s - leak_k (kappa_hat - kappa_0))        (paper's drag law + leakage)
     sigma_hat' = lambda (|s| - leak_s sigma_hat)                    (paper's bound law + leakage)
 
