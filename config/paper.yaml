@@ -1,4 +1,5 @@
-# The paper's vehicle and controller (Wu, Ling & Shi 2025, Section 4), exactly as printed.
+# The paper's vehicle and controller (Wu, Ling & Shi 2025, Section 4), exactly as printed: no limits the
+# paper does not have (see limits below).
 # Units are in the key names; angles in radians. See shared/docs/paper-math.md for the typos fixed.
 name: paper
 description: >
@@ -16,12 +17,15 @@ loops:
   attitude_hz: 200      # paper Sec. 4.2
   physics_dt_s: 0.001
 limits:
-  # Not in the paper; the same for every controller so the comparison is fair.
-  tilt_max_rad: 0.7               # 40 deg
+  # The paper has no actuator limits. The schema needs a value for each, so each is set where no
+  # controller reaches it on paper_helix (largest commanded, any controller: tilt 0.96 rad, thrust 66 N,
+  # torque 4.3 kN m; test_papers_printed_gains_fly_the_helix_without_limits in tests/test_rasmc.py
+  # checks RASMC's margin). The limits this project flew before (torque 50 N m) are paper_limited.yaml.
+  tilt_max_rad: 1.4               # 80 deg: the schema's ceiling is 1.5
   thrust_min_n: 0.0
-  thrust_max_n: 30.0              # 2.5x weight
-  torque_max_nm: [50.0, 50.0, 50.0]   # 40 rad/s^2 on the paper's 1.25 kg m^2
-  vertical_accel_min_mps2: 1.0    # never command less than 1 m/s^2 of upward specific thrust
+  thrust_max_n: 100.0             # 8.5x weight; also the bridge's full thrust (hover = 0.118) on this profile
+  torque_max_nm: [10000.0, 10000.0, 10000.0]   # 8000 rad/s^2 on 1.25 kg m^2
+  vertical_accel_min_mps2: 0.001  # u_z > 0 only: Eq. 48-49 need it (the paper divides by u_z)
 command_filter:
   natural_frequency_rad_s: 80.0   # paper silent; critically damped; lag 25 ms at the 1.5 Hz disturbance
   damping: 1.0
@@ -52,6 +56,36 @@ controllers:
       sigma_initial: [0.0, 0.0, 0.0]
       sigma_max: [10.0, 10.0, 10.0]
       deadzone: 0.0
+  ftrasmc:
+    # Not the paper's: the fault-tolerant RASMC beside it (docs/ft-rasmc.md), with the gains chosen on
+    # config/paper_tuned.yaml (see there). Every gain is per unit of mass or inertia.
+    position:
+      c: [3.5, 3.5, 3.5]
+      h: [3.5, 3.5, 3.5]
+      b: [0.5, 0.5, 0.5]
+      observer_bandwidth_rad_s: [40.0, 40.0, 40.0]
+      gamma: [0.02, 0.02, 0.02]
+      drag_leak: 0.2
+      drag_max_per_s: [0.1, 0.1, 0.1]   # 6x the paper's drag per unit mass (0.017 /s)
+      lam: [0.3, 0.3, 0.3]
+      sigma_leak: 1.0
+      sigma_max: [2.0, 2.0, 2.0]
+      lag_lumped_max_rad: 0.05
+      lag_phase_in_s: 0.5
+      surface_authority: 0.5   # beyond the knee 2 A / c^2 the surface brakes with half the tilt authority
+    attitude:
+      c: [25.0, 25.0, 25.0]
+      a: [40.0, 40.0, 40.0]
+      b: [0.5, 0.5, 0.5]
+      observer_bandwidth_rad_s: [50.0, 50.0, 50.0]
+      gamma: [0.02, 0.02, 0.02]
+      drag_leak: 0.2
+      drag_max_per_s: [0.1, 0.1, 0.1]   # 10x the paper's largest, k2 / Iyy = 0.011 /s
+      lam: [0.3, 0.3, 0.3]
+      sigma_leak: 1.0
+      sigma_max: [4.0, 4.0, 4.0]
+      fault_time_constant_s: 0.1
+      surface_authority: 0.5   # beyond the knee the surface brakes with half the torque authority
   # Baselines. Same limits, same command filter and the same reference feed-forward as RASMC where the
   # method has one (trajectory acceleration on position, the filter's angle/rate/acceleration on attitude;
   # the PX4-style PID uses neither filter nor attitude feed-forward, as PX4 does not).
