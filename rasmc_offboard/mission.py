@@ -31,6 +31,7 @@ TAKEOFF_MIN_HEIGHT_M = 0.3  # a scenario starting lower than this starts on the 
 TAKEOFF_TOLERANCE_M = 0.25  # takeoff done within this of the start height ...
 TAKEOFF_SETTLED_MPS = 0.3  # ... and climbing slower than this
 PX4_TAKEOFF_TOLERANCE_M = 1.0
+TAKEOFF_SETTLE_S = 1.0  # ... for this long
 PROOF_OF_LIFE_S = 0.5  # PX4 accepts OFFBOARD while the last setpoint is younger than COM_OF_LOSS_T
 # The first request waits for a vehicle that is up but not yet ready (ArduCopter refuses GUIDED and
 # arming until its EKF uses GPS, about 40 s after boot on real SITL).
@@ -45,6 +46,7 @@ class Step:
     timeout_s: float = 5.0
     retry_s: float = 1.0
     command: int | None = None  # whose last COMMAND_ACK a failure quotes
+    settle_s: float = 0.0  # ``done`` must hold this long without a break (a takeoff's overshoot passes)
 
 
 class Mission:
@@ -57,6 +59,7 @@ class Mission:
         self.index = 0
         self.started_s: float | None = None
         self.sent_s: float | None = None
+        self.done_since_s: float | None = None
         self.failure: str | None = None
         self.completed: list[tuple[str, float]] = []  # (step, telemetry time it was confirmed)
 
@@ -78,10 +81,15 @@ class Mission:
             step.send()
             return None
         if step.done():
-            self.completed.append((step.name, now_s))
-            self.index += 1
-            self.started_s = self.sent_s = None
-            return step.name
+            if self.done_since_s is None:
+                self.done_since_s = now_s
+            if now_s - self.done_since_s >= step.settle_s:
+                self.completed.append((step.name, now_s))
+                self.index += 1
+                self.started_s = self.sent_s = self.done_since_s = None
+                return step.name
+            return None
+        self.done_since_s = None
         if now_s - self.started_s >= step.timeout_s:
             answer = f" (last COMMAND_ACK: {client.last_ack_name(step.command)})" if step.command is not None else ""
             self.failure = f"{step.name}: not confirmed within {step.timeout_s:g} s{answer}"
@@ -137,7 +145,7 @@ def auto_mission(client: AutopilotClient, autopilot: str, start_height_m: float,
 
     takeoff_step = Step(f"takeoff to {start_height_m:g} m", send_takeoff,
                         at_height if autopilot != "px4" else px4_takeoff_done,
-                        timeout_s=30.0, retry_s=5.0, command=mavlink.MAV_CMD_NAV_TAKEOFF)
+                        timeout_s=30.0, retry_s=5.0, command=mavlink.MAV_CMD_NAV_TAKEOFF, settle_s=TAKEOFF_SETTLE_S)
     if autopilot == "px4":
         steps = [arm_step(client)]
         if takeoff:

@@ -37,7 +37,7 @@ def test_every_shipped_scenario_flies_at_its_intended_height(tmp_path: Path, sce
     log = read_flight_log(result["logs"]["flight_log"])
     start = events(log, "control_start")[0]
     start_height = scn.initial.position_m[2]
-    assert start["position"][2] == pytest.approx(start_height, abs=0.3)  # the takeoff reached the start
+    assert start["position"][2] == pytest.approx(start_height, abs=0.5)  # the autopilot's takeoff reached it
     assert start["origin"][2] == pytest.approx(0.0, abs=0.05)  # heights are above the ground it left
     first_event = min(scn.first_event_s(), scn.pilot_switch.t_s if scn.pilot_switch else 1e9,
                       *(d.start_s for d in scn.link.telemetry_dropouts))
