@@ -72,3 +72,15 @@ def test_phase_statistics_and_yaw_wrap() -> None:
     assert m["wall_s"] == 1.5
     assert set(m) >= {"scenario", "controller", "plant", "duration_s", "dt_s", "wall_s", "phases", "transient",
                       "estimates"}
+
+
+def test_torque_rms_is_the_rms_of_the_commanded_torque_vector() -> None:
+    """(3, 4, 0) N m in phase a: 5 N m; a 2 N m yaw sine in phase b: 2/sqrt(2) N m."""
+    rec, dt = FlightRecord("synthetic", "none", "none"), 0.005
+    for k in range(int(10.0 / dt) + 1):
+        t = k * dt
+        torques = BodyTorques(3.0, 4.0, 0.0) if t < 4.0 else BodyTorques(0.0, 0.0, 2.0 * math.sin(2 * math.pi * t))
+        rec.append(t, VehicleState(), Reference(), AttitudeTarget(thrust_n=2.0), torques, {})
+    m = metrics.compute(rec, scenario(), dt, 0.0)
+    assert m["phases"]["a"]["torque_rms_nm"] == pytest.approx(5.0)
+    assert m["phases"]["b"]["torque_rms_nm"] == pytest.approx(math.sqrt(2.0), rel=1e-3)

@@ -289,3 +289,38 @@ def test_fly_under_systemd_notify_and_watchdog(tmp_path: Path) -> None:
     assert not log.truncated
     events = {e["event"]: e for e in log.events}
     assert events["finish"]["reason"] == "signal" and events["handed_back"]["mode"] == "AUTO.LOITER"
+
+
+def service_settings(text: str) -> dict[str, list[str]]:
+    """The [Service] section's assignments, each key's values in order (systemd allows repeats)."""
+    settings: dict[str, list[str]] = {}
+    section = None
+    for line in text.splitlines():
+        line = line.strip()
+        if line.startswith("[") and line.endswith("]"):
+            section = line[1:-1]
+        elif section == "Service" and "=" in line and not line.startswith("#"):
+            key, _, value = line.partition("=")
+            settings.setdefault(key, []).append(value)
+    return settings
+
+
+def _fly_exit_code(tmp_path: Path, profile_text: str) -> subprocess.CompletedProcess[str]:
+    profile = tmp_path / "profile.yaml"
+    profile.write_text(profile_text)
+    return subprocess.run([sys.executable, "-m", "rasmc_offboard.cli", "fly", "--connect", "udpin://127.0.0.1:0",
+                           "--config", str(profile), "--scenario", "hover", "--log-dir", str(tmp_path / "logs")],
+                          capture_output=True, text=True, cwd=ROOT, timeout=60)
+
+
+def test_the_unit_restarts_after_exit_1_but_not_after_exit_2_which_bad_input_returns(tmp_path: Path) -> None:
+    settings = service_settings(UNIT.read_text())
+    assert settings["Restart"] == ["on-failure"]
+    never_restarted = " ".join(settings.get("RestartPreventExitStatus", [])).split()
+    assert "2" in never_restarted and "1" not in never_restarted
+    # the exit codes that policy is written for: 2 for a configuration that would only fail again ...
+    bad = _fly_exit_code(tmp_path, "base: paper_tuned\nname: typo\nsafety: {telemetry_timeout: 0.3}\n")
+    assert bad.returncode == 2 and "telemetry_timeout" in bad.stderr, bad.stderr
+    # ... and 1 for a vehicle that is not there yet, which a restart may well find
+    absent = _fly_exit_code(tmp_path, "base: paper_tuned\nname: impatient\nnode: {connect_timeout_s: 0.5}\n")
+    assert absent.returncode == 1 and "no HEARTBEAT" in absent.stderr, absent.stderr
