@@ -89,14 +89,14 @@ def _parse(parser: mavlink.MAVLink, data: bytes) -> list[Any]:
 class Relay:
     """Bound to the port the bridge sends to; forwards bridge <-> node and records every frame.
 
-    ``drop(msg)``: True to drop a datagram from the node. ``tamper(msg)``: what to send the node
+    ``drop(msg)``: True to drop a datagram from the node. ``tamper(relay, msg)``: what to send the node
     instead of the bridge's ``msg`` (None: ``msg`` itself), a list of messages (sent as the
     autopilot, system 1 component 1, signed with ``sign_key`` when given) and raw frames (bytes,
     sent as they are). ``sign_key``: sign what the bridge sends (the bridge does not sign).
     """
 
     def __init__(self, instance: int, *, drop: Callable[[Any], bool] | None = None,
-                 tamper: Callable[[Any], list[bytes]] | None = None, sign_key: bytes | None = None) -> None:
+                 tamper: Callable[[Relay, Any], list[Any] | None] | None = None, sign_key: bytes | None = None) -> None:
         self.bridge = ("127.0.0.1", 14580 + instance)
         self.node = ("127.0.0.1", NODE_PORT_BASE + instance)
         self.drop, self.tamper = drop, tamper
@@ -161,7 +161,7 @@ class Relay:
             self._send(data, self.node)
             return
         for m in msgs:
-            out = self.tamper(m) if self.tamper is not None else None
+            out = self.tamper(self, m) if self.tamper is not None else None
             for item in [m] if out is None else out:
                 if isinstance(item, bytes | bytearray):
                     self._send(bytes(item), self.node)

@@ -1,12 +1,17 @@
 """Hostile input is counted and dropped, and changes nothing: a lockstep flight under a stream of
-junk ends bit-for-bit where the same flight without it ends."""
+junk ends bit-for-bit where the same flight without it ends. First the bridge's side (junk at the
+vehicle), then the node's (bad telemetry from the autopilot's own address, and forgeries on a
+signed link)."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import random
 import socket
+import time
+from collections import Counter
 from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -78,3 +83,121 @@ def test_hostile_input_changes_nothing(tmp_path: Path) -> None:
     assert status["foreign_target"] >= 2 * 150  # arm and setpoints addressed to system 9
     assert status["vehicle"]["mode"] == "OFFBOARD" and status["vehicle"]["armed"]
     assert not status["vehicle"]["crashed"]
+
+
+# --- hostile telemetry that passes the node's source filter, flown end to end -------------------------
+#
+# The relay of ``safety_harness.py`` sits on the autopilot's own address and, after each of the bridge's
+# lockstep ticks (ATTITUDE, time T ms), sends the node one more frame as system 1 component 1. Each
+# must be counted by reason and never used: the flight (every control step the node logged) is the
+# same, to the last bit, as the same flight without them. Instances 114-117 (see conftest.py).
+
+HOVER = "name: hostile\nplant: paper\nduration_s: 5.0\ntrajectory: {kind: hover, center_m: [0.0, 0.0, 1.5]}\n"
+WINDOW_MS = (500, 4500)  # inject only in this part of the flight (lockstep the whole time)
+
+
+def _attitude(t_ms: int, roll: float = 0.3, rate: float = 0.0) -> mavlink.MAVLink_message:
+    return mavlink.MAVLink_attitude_message(t_ms, roll, -0.2, 1.0, rate, 0.0, 0.0)
+
+
+def _position(t_ms: int, x: float = 0.5, vx: float = 0.0) -> mavlink.MAVLink_message:
+    return mavlink.MAVLink_local_position_ned_message(t_ms, x, 0.3, -1.0, vx, 0.0, 0.0)
+
+
+# (name, the node's reason for rejecting it, the frame built from the tick's time T)
+BAD_VALUES = [
+    ("attitude non-finite", "non_finite", lambda t: _attitude(t + 1, roll=math.nan)),
+    ("attitude reordered", "out_of_order", lambda t: _attitude(t - 5)),
+    ("attitude stale (a replay of T)", "out_of_order", lambda t: _attitude(t)),
+    ("attitude tilted 86 deg", "envelope", lambda t: _attitude(t + 1, roll=1.5)),
+    ("attitude spinning 30 rad/s", "envelope", lambda t: _attitude(t + 1, rate=30.0)),
+    ("position non-finite", "non_finite", lambda t: _position(t + 1, x=math.inf)),
+    ("position reordered", "out_of_order", lambda t: _position(t - 5)),
+    ("position 6 km away", "envelope", lambda t: _position(t + 1, x=6000.0)),
+    ("position at 50 m/s", "envelope", lambda t: _position(t + 1, vx=50.0)),
+]
+
+
+def bad_values(injected: Counter):
+    """Tamper: after each tick in the window, the next kind of bad value from the autopilot's address."""
+    turn = itertools.count()
+
+    def tamper(relay, msg):
+        if msg.get_type() != "ATTITUDE" or not WINDOW_MS[0] <= msg.time_boot_ms < WINDOW_MS[1]:
+            return None
+        _, reason, build = BAD_VALUES[next(turn) % len(BAD_VALUES)]
+        injected[reason] += 1
+        return [msg, build(msg.time_boot_ms)]
+
+    return tamper
+
+
+def control_steps(flight) -> list[dict]:
+    """What the node flew: every control step it logged, without its link counters."""
+    return [{k: v for k, v in step.items() if k != "link"} for step in flight.log.steps]
+
+
+def test_bad_telemetry_from_the_autopilots_address_is_counted_by_reason_and_never_used(node_flights) -> None:
+    args = ("--setpoint", "actuator")
+    clean = node_flights.fly(114, HOVER, node_args=args)
+    injected: Counter = Counter()
+    attacked = node_flights.fly(115, HOVER, node_args=args, tamper=bad_values(injected))
+    for flight in (clean, attacked):
+        assert flight.code == 0 and flight.summary["outcome"]["reason"] == "done", flight.output[-2000:]
+        assert flight.vehicle["landed"] and not flight.vehicle["crashed"]
+    assert sum(injected.values()) > 500 and set(injected) == {"non_finite", "out_of_order", "envelope"}
+    assert clean.summary["link"]["telemetry_rejected"] == {}
+    assert attacked.summary["link"]["telemetry_rejected"] == dict(injected)  # each counted, by its reason
+    assert attacked.summary["link"]["rejected_frames"] == 0  # well-formed frames: the telemetry filter's job
+    assert len(control_steps(attacked)) > 500
+    assert control_steps(attacked) == control_steps(clean)  # none was used: the same flight, bit for bit
+
+
+def _signing_profile(tmp_path: Path, key: bytes) -> str:
+    key_file = tmp_path / "signing.key"
+    key_file.write_text(key.hex() + "\n")
+    key_file.chmod(0o600)
+    return f"base: paper_tuned\nname: signed\nnode: {{signing_key_file: {key_file}}}\n"
+
+
+def forged(injected: Counter):
+    """Tamper (signed link): plausible telemetry the node would use if it took it, unsigned, signed with
+    another key, and a replay of the autopilot's own signed frame."""
+    unsigned = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    wrong_key = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    wrong_key.signing.secret_key = bytes(range(1, 33))
+    wrong_key.signing.sign_outgoing = True
+    wrong_key.signing.timestamp = int((time.time() - 1420070400) * 100_000) + 1000
+    turn = itertools.count()
+
+    def tamper(relay, msg):
+        if msg.get_type() != "ATTITUDE" or not WINDOW_MS[0] <= msg.time_boot_ms < WINDOW_MS[1]:
+            return None
+        genuine, t = relay.pack(msg), msg.time_boot_ms
+        kind = ("unsigned attitude", "unsigned position", "wrong key attitude", "wrong key position",
+                "replayed")[next(turn) % 5]
+        injected[kind] += 1
+        if kind == "replayed":
+            return [genuine, genuine]
+        encoder = unsigned if kind.startswith("unsigned") else wrong_key
+        frame = (_attitude(t + 1) if kind.endswith("attitude") else _position(t + 1)).pack(encoder)
+        return [genuine, bytes(frame)]
+
+    return tamper
+
+
+def test_unsigned_and_wrongly_signed_telemetry_is_rejected_on_a_signed_link(node_flights, tmp_path: Path) -> None:
+    key = bytes(range(100, 132))
+    profile, args = _signing_profile(tmp_path, key), ("--setpoint", "actuator")
+    clean = node_flights.fly(116, HOVER, profile=profile, node_args=args, sign_key=key)
+    injected: Counter = Counter()
+    attacked = node_flights.fly(117, HOVER, profile=profile, node_args=args, sign_key=key, tamper=forged(injected))
+    for flight in (clean, attacked):
+        assert flight.code == 0 and flight.summary["outcome"]["reason"] == "done", flight.output[-2000:]
+        assert flight.vehicle["landed"] and not flight.vehicle["crashed"]
+    assert sum(injected.values()) > 500
+    assert clean.summary["link"]["rejected_frames"] == 0
+    assert attacked.summary["link"]["rejected_frames"] == sum(injected.values())  # every forgery, at the link
+    assert attacked.summary["link"]["telemetry_rejected"] == {}  # none got as far as the telemetry filter
+    assert len(control_steps(attacked)) > 500
+    assert control_steps(attacked) == control_steps(clean)

@@ -169,7 +169,7 @@ def test_telemetry_that_turns_non_finite_stops_the_stream_and_hands_back(node_fl
     setpoint until its watchdog fires, then stops answering and commands Hold."""
     seen = {"offboard_ms": None, "last_ms": 0, "corrupted": 0}
 
-    def corrupt(msg):
+    def corrupt(relay, msg):
         kind = msg.get_type()
         if kind == "HEARTBEAT" and seen["offboard_ms"] is None and msg.custom_mode == modes.PX4_MODES["OFFBOARD"]:
             seen["offboard_ms"] = seen["last_ms"]
