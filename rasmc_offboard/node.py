@@ -264,8 +264,8 @@ class OffboardNode:
             self._preflight(msg.time_boot_ms)
         if self.phase == Phase.IN_CONTROL and state is not None:
             sp = self._control_step(msg.time_boot_ms, state)
-        elif self.phase == Phase.IN_CONTROL and self.last_setpoint is not None:
-            sp = self.last_setpoint  # a rejected sample: hold the last command for one tick
+        elif state is None and self.last_setpoint is not None:
+            sp = self.last_setpoint  # a rejected sample (any phase): hold the last command for one tick
         else:
             sp = self._proof_of_life(state)
         if self.streaming:

@@ -101,7 +101,7 @@ class Relay:
         self.node = ("127.0.0.1", NODE_PORT_BASE + instance)
         self.drop, self.tamper = drop, tamper
         self.frames: list[Frame] = []
-        self.dropped: list[Any] = []
+        self.dropped: list[Frame] = []  # what ``drop`` took out (not in ``frames``)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", 14540 + instance))
         self._up, self._down = _parser(), _parser()
@@ -178,7 +178,7 @@ class Relay:
         now = time.monotonic()
         msgs = _parse(self._up, data)
         if self.drop is not None and any(self.drop(m) for m in msgs):
-            self.dropped.extend(msgs)
+            self.dropped.extend(Frame(-1, now, True, m) for m in msgs)
             return
         self._record(now, True, msgs)
         self._send(data, self.bridge)
@@ -196,7 +196,7 @@ class Flight:
     code: int
     output: str
     frames: list[Frame]
-    dropped: list[Any]
+    dropped: list[Frame]
     status: dict[str, Any]
     log: LogContents | None
     log_path: Path | None

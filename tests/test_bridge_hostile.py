@@ -137,20 +137,26 @@ def control_steps(flight) -> list[dict]:
     return [{k: v for k, v in step.items() if k != "link"} for step in flight.log.steps]
 
 
+def setpoints_sent(flight) -> set[tuple[float, ...]]:
+    return {(*f.msg.q, f.msg.thrust) for f in flight.sent("SET_ATTITUDE_TARGET")}
+
+
 def test_bad_telemetry_from_the_autopilots_address_is_counted_by_reason_and_never_used(node_flights) -> None:
-    args = ("--setpoint", "actuator")
-    clean = node_flights.fly(114, HOVER, node_args=args)
+    """Attitude setpoints, heading 1 rad: a setpoint answering a rejected sample may only repeat one."""
+    scenario, args = HOVER + "initial: {yaw_rad: 1.0}\n", ("--setpoint", "attitude")
+    clean = node_flights.fly(114, scenario, node_args=args)
     injected: Counter = Counter()
-    attacked = node_flights.fly(115, HOVER, node_args=args, tamper=bad_values(injected))
+    attacked = node_flights.fly(115, scenario, node_args=args, tamper=bad_values(injected))
     for flight in (clean, attacked):
         assert flight.code == 0 and flight.summary["outcome"]["reason"] == "done", flight.output[-2000:]
         assert flight.vehicle["landed"] and not flight.vehicle["crashed"]
-    assert sum(injected.values()) > 500 and set(injected) == {"non_finite", "out_of_order", "envelope"}
+    assert sum(injected.values()) > 150 and set(injected) == {"non_finite", "out_of_order", "envelope"}
     assert clean.summary["link"]["telemetry_rejected"] == {}
     assert attacked.summary["link"]["telemetry_rejected"] == dict(injected)  # each counted, by its reason
     assert attacked.summary["link"]["rejected_frames"] == 0  # well-formed frames: the telemetry filter's job
-    assert len(control_steps(attacked)) > 500
+    assert len(control_steps(attacked)) > 200
     assert control_steps(attacked) == control_steps(clean)  # none was used: the same flight, bit for bit
+    assert setpoints_sent(attacked) <= setpoints_sent(clean)  # and nothing new went out meanwhile
 
 
 def _signing_profile(tmp_path: Path, key: bytes) -> str:

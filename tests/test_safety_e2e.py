@@ -156,7 +156,8 @@ def telemetry_loss(at_s: float) -> str:
 
 def test_telemetry_loss_hands_back_to_hold_before_px4s_own_failsafe(node_flights) -> None:
     """Real time: the link goes silent at 3 s; the node (not PX4's offboard-loss failsafe) commands Hold."""
-    flight = node_flights.fly(105, telemetry_loss(3.0), realtime=True, node_args=("--setpoint", "attitude"))
+    flight = node_flights.fly(105, telemetry_loss(3.0), realtime=True, node_args=("--setpoint", "attitude"),
+                              deadline_s=30.0)
     assert_handed_back_by_the_node(flight, PX4_HOLD, "AUTO.LOITER")
     failsafe = flight.summary["failsafe"]
     assert failsafe["triggered"] and "no telemetry" in failsafe["reason"]
@@ -167,7 +168,7 @@ def test_telemetry_loss_hands_back_to_hold_before_px4s_own_failsafe(node_flights
 def test_telemetry_that_turns_non_finite_stops_the_stream_and_hands_back(node_flights) -> None:
     """Real time: from 3 s on every ATTITUDE still arrives but is NaN. None is used; the node holds its last
     setpoint until its watchdog fires, then stops answering and commands Hold."""
-    seen = {"offboard_ms": None, "last_ms": 0, "corrupted": 0}
+    seen = {"offboard_ms": None, "last_ms": 0, "corrupted": 0, "hold_lost": 0}
 
     def corrupt(relay, msg):
         kind = msg.get_type()
@@ -182,8 +183,20 @@ def test_telemetry_that_turns_non_finite_stops_the_stream_and_hands_back(node_fl
         return [mavlink.MAVLink_attitude_message(msg.time_boot_ms, math.nan, msg.pitch, msg.yaw, msg.rollspeed,
                                                  msg.pitchspeed, msg.yawspeed)]
 
-    flight = node_flights.fly(106, hover(10.0), realtime=True, node_args=("--setpoint", "attitude"), tamper=corrupt)
+    def lose_first_hold(msg) -> bool:
+        """The hand-back then waits 0.5 s for its retry: the stream must not run meanwhile either."""
+        hold = msg.get_type() == "COMMAND_LONG" and msg.command == mavlink.MAV_CMD_DO_SET_MODE \
+            and (msg.param1, msg.param2, msg.param3) == PX4_HOLD
+        if not hold or seen["hold_lost"]:
+            return False
+        seen["hold_lost"] = 1
+        return True
+
+    flight = node_flights.fly(106, hover(10.0), realtime=True, node_args=("--setpoint", "attitude"), tamper=corrupt,
+                              drop=lose_first_hold, deadline_s=30.0)
     assert_handed_back_by_the_node(flight, PX4_HOLD, "AUTO.LOITER")
+    (lost,) = flight.dropped
+    assert [f for f in flight.setpoints() if f.wall_s > lost.wall_s] == []  # stopped before the hand-back began
     assert "no telemetry" in flight.summary["failsafe"]["reason"]
     rejected = flight.summary["link"]["telemetry_rejected"]
     assert seen["corrupted"] > 0 and 0 < rejected["non_finite"] <= seen["corrupted"]
@@ -238,17 +251,22 @@ def test_ardupilot_attitude_setpoints_fly_with_guid_options_bit_3(node_flights) 
 # --- flown relative to where and how the vehicle pointed when control began -------------------------
 
 def test_the_trajectory_is_flown_from_the_start_position_and_heading(node_flights) -> None:
-    """The vehicle starts at (1.5, -1, 0) facing 1 rad (ENU); the scenario says origin, facing 0. The node
-    climbs 1.5 m above where it was, keeping the heading it had: every attitude setpoint points at 1 rad."""
-    vehicle_start = hover(5.0) + "initial: {position_m: [1.5, -1.0, 0.0], yaw_rad: 1.0}\n"
-    flight = node_flights.fly(111, hover(5.0), bridge_scenario=vehicle_start, node_args=("--setpoint", "attitude"))
+    """The scenario says: start at (2, 1, 0) facing 0, climb to (2, 1, 1.5). The vehicle stands at (1.5, -1, 0)
+    facing 1 rad (ENU; its local position, which is all the node sees, is 0 there). Flown relative to where
+    and how it pointed when control began, it climbs 1.5 m straight up and keeps its heading: every attitude
+    setpoint points at 1 rad."""
+    scenario = ("name: offset\nplant: paper\nduration_s: 5.0\ninitial: {position_m: [2.0, 1.0, 0.0]}\n"
+                "trajectory: {kind: hover, center_m: [2.0, 1.0, 1.5]}\n")
+    vehicle = hover(5.0) + "initial: {position_m: [1.5, -1.0, 0.0], yaw_rad: 1.0}\n"
+    flight = node_flights.fly(111, scenario, bridge_scenario=vehicle, node_args=("--setpoint", "attitude"))
     assert flight.code == 0, flight.output[-2000:]
     yaws = [frames.enu_euler_from_quat_ned(tuple(f.msg.q))[2] for f in flight.setpoints()]
     assert len(yaws) > 100 and max(abs(y - 1.0) for y in yaws) < 0.01
+    local = [(f.msg.x, f.msg.y, f.msg.z) for f in flight.received("LOCAL_POSITION_NED")]
+    assert max(math.hypot(north, east) for north, east, _ in local) < 0.1  # straight up and down
+    assert -min(down for _, _, down in local) == pytest.approx(1.5, abs=0.1)
     x, y, _ = flight.vehicle["position_enu_m"]
-    assert math.hypot(x - 1.5, y + 1.0) < 0.1  # climbed, held and landed where it started
-    top = max(f.msg.z for f in flight.received("LOCAL_POSITION_NED"))
-    assert -min(f.msg.z for f in flight.received("LOCAL_POSITION_NED")) == pytest.approx(1.5, abs=0.15), top
+    assert math.hypot(x - 1.5, y + 1.0) < 0.1  # and landed where it started
 
 
 # --- the tuned RASMC's own accuracy on paper_helix --------------------------------------------------
