@@ -138,7 +138,10 @@ def control_steps(flight) -> list[dict]:
 
 
 def setpoints_sent(flight) -> set[tuple[float, ...]]:
-    return {(*f.msg.q, f.msg.thrust) for f in flight.sent("SET_ATTITUDE_TARGET")}
+    """The distinct setpoints the node sent while the injection window lasted (all of it in lockstep: the
+    landing after the flight runs in real time and differs from run to run)."""
+    return {(*f.msg.q, f.msg.thrust) for f in flight.sent("SET_ATTITUDE_TARGET")
+            if f.msg.time_boot_ms < WINDOW_MS[1] + 100}
 
 
 def test_bad_telemetry_from_the_autopilots_address_is_counted_by_reason_and_never_used(node_flights) -> None:
