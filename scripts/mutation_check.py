@@ -42,6 +42,7 @@ COPY_IGNORE = shutil.ignore_patterns(".git", ".venv", "out", ".pytest_cache", ".
 E2E = "tests/test_safety_e2e.py"
 SITL = "tests/test_sitl_e2e.py"
 HOSTILE = "tests/test_bridge_hostile.py"
+HOSTILE_FILTER = f"{HOSTILE}::test_bad_telemetry_from_the_autopilots_address_is_counted_by_reason_and_never_used"
 
 
 @dataclass(frozen=True)
@@ -87,16 +88,16 @@ MUTATIONS = [
              'values = (roll, pitch, yaw, p, q, r)\n        t = time_boot_ms / 1000.0\n'
              '        if not all(math.isfinite(v) for v in values):',
              'values = (roll, pitch, yaw, p, q, r)\n        t = time_boot_ms / 1000.0\n        if False:',
-             (HOSTILE, "tests/test_node_units.py")),
+             (HOSTILE_FILTER,)),
     Mutation("telemetry: reordered / stale ATTITUDE rejected", "rasmc_offboard/telemetry.py",
              "if self.attitude_time_s is not None and t <= self.attitude_time_s:", "if False:",
-             (HOSTILE, "tests/test_node_units.py")),
+             (HOSTILE_FILTER,)),
     Mutation("telemetry: ATTITUDE outside the envelope rejected", "rasmc_offboard/telemetry.py",
              "if abs(roll) > env.max_tilt_rad or abs(pitch) > env.max_tilt_rad:", "if False:",
-             (HOSTILE, "tests/test_node_units.py")),
+             (HOSTILE_FILTER,)),
     Mutation("telemetry: LOCAL_POSITION_NED outside the envelope rejected", "rasmc_offboard/telemetry.py",
              "if math.sqrt(x * x + y * y + z * z) > env.max_distance_m or", "if False and",
-             (HOSTILE, "tests/test_node_units.py")),
+             (HOSTILE_FILTER,)),
     Mutation("link: source filter (only the configured autopilot)", "rasmc_offboard/link.py",
              "return src in self.pairs or (*src, msg.get_type()) in self.extra", "return True",
              ("tests/test_link.py", f"{SITL}::test_hostile_datagrams_and_foreign_telemetry_change_nothing")),
@@ -123,10 +124,10 @@ MUTATIONS = [
     Mutation("node: a rejected sample is answered with the last setpoint, in every phase", "rasmc_offboard/node.py",
              "elif state is None and self.last_setpoint is not None:",
              "elif self.phase == Phase.IN_CONTROL and self.last_setpoint is not None:",
-             (f"{HOSTILE}::test_bad_telemetry_from_the_autopilots_address_is_counted_by_reason_and_never_used",)),
+             (HOSTILE_FILTER,)),
     Mutation("node: a non-finite setpoint is never sent", "rasmc_offboard/node.py",
              "if not all_finite(*sp.values()):", "if False:",
-             (f"{E2E}::test_a_non_finite_setpoint_never_reaches_the_vehicle", "tests/test_node_units.py")),
+             (f"{E2E}::test_a_non_finite_setpoint_never_reaches_the_vehicle",)),
     Mutation("node: ArduPilot attitude setpoints refused without GUID_OPTIONS bit 3", "rasmc_offboard/node.py",
              "if options is None or not int(options) & 8:", "if False:",
              (f"{E2E}::test_ardupilot_attitude_setpoints_are_refused_without_guid_options_bit_3",)),
