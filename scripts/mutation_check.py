@@ -12,7 +12,7 @@ timeout in force, restores the file and prints one line:
     STALE     the behaviour     (the snippet is no longer in the file: update the table)
 
 Exit status 0 only when every behaviour is CAUGHT. Not part of ``make test`` (it runs the safety
-tests some thirty times: about 10-15 minutes on 2 cores).
+tests some thirty times: about 10 minutes on 2 cores).
 
 The tests use fixed UDP ports, so the script runs itself in a private network namespace
 (``unshare -n``, as root); elsewhere run it as ``unshare -rn sh -c 'ip link set lo up &&
