@@ -324,10 +324,12 @@ class OffboardNode:
             self._preflight(msg.time_boot_ms, state)
         if self.phase == Phase.IN_CONTROL and state is not None:
             sp = self._control_step(msg.time_boot_ms, state)
-        elif self.phase in (Phase.IN_CONTROL, Phase.HANDING_BACK) and self.last_setpoint is not None \
-                and self.client.status.mode == self.node_mode and (self.phase == Phase.IN_CONTROL or
-                                                                   self.opts.setpoint != "rates"):
-            sp = self.last_setpoint  # a rejected sample, or the hand-back's mode change pending: hold it
+        elif self.last_setpoint is not None and (state is None or (
+                self.phase == Phase.HANDING_BACK and self.client.status.mode == self.node_mode
+                and self.opts.setpoint != "rates")):
+            # a rejected sample (any phase: never a heading-0 proof of life), or the hand-back's
+            # mode change still pending: hold the last command
+            sp = self.last_setpoint
         else:
             sp = self._proof_of_life(state)
         if not self.streaming:
