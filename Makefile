@@ -26,6 +26,13 @@ bench: $(STAMP)
 results: $(STAMP)
 	$(BIN)/python -m rasmc_offboard.results_doc
 
+# Opt-in, not part of `make test` or .ci/run: the node against real ArduCopter and PX4 SITL, in real
+# time (about 20 min). ARDUPILOT_DIR and PX4_DIR name the built trees; a missing one skips its tests
+# and says how to build it (docs/real-sitl.md). Run it in its own network namespace on a shared machine.
+.PHONY: test-real-sitl
+test-real-sitl: $(STAMP)
+	$(BIN)/python -m pytest -v -rs tests_real_sitl
+
 lint: $(STAMP)
 	$(BIN)/ruff check .
 

@@ -54,6 +54,9 @@ def _ardupilot_specs(hover_thrust: float) -> tuple[ParamSpec, ...]:
                                                      "not climb rate"),
         ParamSpec("GUID_TIMEOUT", 3.0, False, 0.1, 5.0, "guided attitude/velocity timeout, s"),
         ParamSpec("MOT_THST_HOVER", hover_thrust, False, 0.125, 0.6875, "hover throttle (the plant's true value)"),
+        ParamSpec("ATC_INPUT_TC", 0.15, False, 0.0, 1.0, "attitude target shaping time constant, s "
+                                                        "(sim_bridge/attitude_shaping.py)"),
+        ParamSpec("ATC_ANGLE_BOOST", 1, True, 0, 1, "divide a guided throttle by the cosine of the target tilt"),
         ParamSpec("WPNAV_SPEED_UP", 250.0, False, 10.0, 1000.0, "climb rate for thrust 1.0, cm/s"),
         ParamSpec("WPNAV_SPEED_DN", 150.0, False, 10.0, 500.0, "descent rate for thrust 0.0, cm/s"),
         ParamSpec("LAND_SPEED", 50.0, False, 30.0, 200.0, "final landing descent rate, cm/s"),

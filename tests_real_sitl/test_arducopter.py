@@ -1,0 +1,159 @@
+"""The node against real ArduCopter SITL (issue 10): field mode, --auto, wind, a motor fault, safety.
+
+Each test boots a fresh ArduCopter (about 40 s until the EKF has GPS), flies in real time, and
+asserts what a safe, correct node does: it leaves a vehicle alone outside GUIDED_NOGPS, takes off
+before --auto control, flies the scenario at its height, and hands back to a holding vehicle.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+
+from tests_real_sitl.conftest import Sitl
+from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, rms, scenario, tracking_errors
+from tests_real_sitl.pilot import Pilot
+
+HOLDING = {"LOITER", "BRAKE", "POSHOLD", "GUIDED"}  # modes in which ArduCopter holds position on its own
+
+
+def take_off_and_start_node(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str = "hover",
+                            duration_s: float = 15.0, url: str | None = None) -> Node:
+    pilot.take_off(START_HEIGHT_M)
+    return Node(tmp_path, url or sitl.node_url, "ardupilot", scenario(tmp_path, f"ac_{kind}", kind, duration_s))
+
+
+def assert_still(pilot: Pilot, seconds: float, why: str) -> None:
+    """The vehicle neither climbs nor drifts for ``seconds`` (it is holding on its own)."""
+    z0, (x0, y0) = pilot.altitude, pilot.xy
+    end = time.monotonic() + seconds
+    worst_z = worst_xy = 0.0
+    while time.monotonic() < end:
+        x, y = pilot.xy
+        worst_z = max(worst_z, abs(pilot.altitude - z0))
+        worst_xy = max(worst_xy, ((x - x0) ** 2 + (y - y0) ** 2) ** 0.5)
+        time.sleep(0.1)
+    assert worst_z < 0.3 and worst_xy < 0.5, f"{why}: moved {worst_z:.2f} m vertically, {worst_xy:.2f} m across"
+
+
+def assert_handed_back_holding(pilot: Pilot, node: Node) -> None:
+    pilot.wait("hand-back to a holding mode", lambda: pilot.mode in HOLDING, 5.0)
+    assert pilot.armed and pilot.altitude > 1.5, (pilot.mode, pilot.altitude, node.event_names())
+    assert_still(pilot, 4.0, f"after the hand-back ({pilot.mode})")
+
+
+def test_field_mode_takes_over_only_in_guided_nogps_and_hands_back(arducopter, tmp_path: Path) -> None:
+    sitl, pilot = arducopter
+    node = take_off_and_start_node(sitl, pilot, tmp_path)
+    try:
+        time.sleep(3.0)  # the node connects and starts its proof of life
+        assert_still(pilot, 8.0, "in GUIDED, before the pilot selected GUIDED_NOGPS")  # issue 10, defect 7
+        assert node.proc.poll() is None, node.summary
+        pilot.set_mode("GUIDED_NOGPS")
+        node.wait_event("control_start", 5.0)
+        code = node.wait(60.0)
+        summary = node.summary
+        assert code == 0 and summary["outcome"]["reason"] == "done", summary
+        errors = tracking_errors(node.steps())
+        assert max(errors) < 0.3, f"hover error max {max(errors):.2f} m"
+        assert_handed_back_holding(pilot, node)
+        pilot.set_mode("LOITER")  # the pilot takes over again and lands
+        pilot.land()
+    finally:
+        node.stop()
+
+
+def test_pilot_override_stops_the_node(arducopter, tmp_path: Path) -> None:
+    sitl, pilot = arducopter
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
+    try:
+        time.sleep(3.0)
+        pilot.set_mode("GUIDED_NOGPS")
+        node.wait_event("control_start", 5.0)
+        time.sleep(5.0)
+        pilot.set_mode("LOITER")
+        node.wait_event("pilot_override", 2.0)
+        assert_still(pilot, 5.0, "in LOITER after the pilot took over")
+        assert pilot.mode == "LOITER", pilot.modes_seen[-3:]
+        assert node.wait(20.0) == 0, node.summary
+    finally:
+        node.stop()
+
+
+def test_telemetry_loss_hands_back_to_a_hold(arducopter, tmp_path: Path) -> None:
+    sitl, pilot = arducopter
+    relay = LinkCutter("tcp", 5772, 5762)  # node -> relay (5772) -> SERIAL1 (5762)
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0, url="tcp://127.0.0.1:5772")
+    try:
+        time.sleep(3.0)
+        pilot.set_mode("GUIDED_NOGPS")
+        node.wait_event("control_start", 5.0)
+        time.sleep(5.0)
+        relay.cut = True
+        failsafe = node.wait_event("failsafe", 3.0)
+        assert "telemetry" in str(failsafe.get("reason")), failsafe
+        assert_handed_back_holding(pilot, node)
+        relay.cut = False
+        node.wait(30.0)
+    finally:
+        node.stop()
+        relay.close()
+
+
+def test_sigterm_hands_back_and_exits_0(arducopter, tmp_path: Path) -> None:
+    sitl, pilot = arducopter
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
+    try:
+        time.sleep(3.0)
+        pilot.set_mode("GUIDED_NOGPS")
+        node.wait_event("control_start", 5.0)
+        time.sleep(5.0)
+        node.terminate()
+        assert node.wait(10.0) == 0, node.summary
+        assert_handed_back_holding(pilot, node)
+    finally:
+        node.stop()
+
+
+def fly_auto(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str, duration_s: float = 20.0) -> Node:
+    """``fly --auto``: the node arms, takes off, flies, lands and disarms; the pilot only watches."""
+    pilot.wait("GPS position (EKF)", lambda: pilot.position is not None and "EKF3 IMU0 is using GPS"
+               in " ".join(pilot.statustext), 90.0)
+    node = Node(tmp_path, sitl.node_url, "ardupilot", scenario(tmp_path, f"ac_auto_{kind}", kind, duration_s),
+                "--auto")
+    code = node.wait(duration_s + 120.0)
+    summary = node.summary
+    assert code == 0 and summary["outcome"]["reason"] == "done", summary
+    steps = node.steps()
+    heights = [s["state"][2] for s in steps]
+    assert heights and min(heights[len(heights) // 4:]) > START_HEIGHT_M - 0.5, \
+        f"flown height {min(heights) if heights else None} m, scenario at {START_HEIGHT_M} m"
+    pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
+    return node
+
+
+@pytest.mark.parametrize("kind", ["hover", "circle"])
+def test_auto_flies_at_the_scenario_height(arducopter, tmp_path: Path, kind: str) -> None:
+    sitl, pilot = arducopter
+    node = fly_auto(sitl, pilot, tmp_path, kind)
+    errors = tracking_errors(node.steps(), after_s=5.0)
+    assert max(errors) < 0.15 and rms(errors) < 0.08, f"{kind}: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
+
+
+@pytest.mark.parametrize("sitl_params", [{"SIM_WIND_SPD": 5.0, "SIM_WIND_DIR": 180.0, "SIM_WIND_T": 1}],
+                         ids=["wind_5mps"])
+def test_auto_circle_in_wind(arducopter, tmp_path: Path) -> None:
+    sitl, pilot = arducopter
+    node = fly_auto(sitl, pilot, tmp_path, "circle")
+    errors = tracking_errors(node.steps(), after_s=5.0)
+    assert max(errors) < 0.3, f"wind 5 m/s: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
+
+
+@pytest.mark.parametrize("sitl_params", [{"SIM_ENGINE_FAIL": 1, "SIM_ENGINE_MUL": 0.85}], ids=["motor1_0.85"])
+def test_auto_circle_with_a_weak_motor(arducopter, tmp_path: Path) -> None:
+    sitl, pilot = arducopter
+    node = fly_auto(sitl, pilot, tmp_path, "circle")
+    errors = tracking_errors(node.steps(), after_s=5.0)
+    assert max(errors) < 0.3, f"motor 1 at 0.85: max {max(errors):.3f} m, rms {rms(errors):.3f} m"

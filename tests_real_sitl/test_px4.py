@@ -1,0 +1,144 @@
+"""The node against real PX4 SITL with SIH (issue 10): field mode, --auto, safety.
+
+Each test boots a fresh PX4 (ready about 15 s after boot), flies in real time and asserts what a
+safe, correct node does: a mode change counts when the HEARTBEAT shows it, the node takes off before
+--auto control and flies at the scenario's height, brings the vehicle to rest before handing back
+to Hold, and never leaves a vehicle that refuses to arm.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+
+from tests_real_sitl.conftest import Sitl
+from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, rms, scenario, tracking_errors
+from tests_real_sitl.pilot import Pilot
+
+HOLDING = {"AUTO.LOITER", "POSCTL"}
+
+
+def take_off_and_start_node(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str = "hover",
+                            duration_s: float = 15.0, url: str | None = None) -> Node:
+    pilot.take_off(START_HEIGHT_M)
+    pilot.wait("Hold after takeoff", lambda: pilot.mode == "AUTO.LOITER", 20.0)
+    return Node(tmp_path, url or sitl.node_url, "px4", scenario(tmp_path, f"px4_{kind}", kind, duration_s))
+
+
+def assert_still(pilot: Pilot, seconds: float, why: str, tolerance_m: float = 0.5) -> None:
+    z0, (x0, y0) = pilot.altitude, pilot.xy
+    end = time.monotonic() + seconds
+    worst_z = worst_xy = 0.0
+    while time.monotonic() < end:
+        x, y = pilot.xy
+        worst_z = max(worst_z, abs(pilot.altitude - z0))
+        worst_xy = max(worst_xy, ((x - x0) ** 2 + (y - y0) ** 2) ** 0.5)
+        time.sleep(0.1)
+    assert worst_z < tolerance_m and worst_xy < tolerance_m, \
+        f"{why}: moved {worst_z:.2f} m vertically, {worst_xy:.2f} m across"
+
+
+def assert_handed_back_holding(pilot: Pilot, node: Node) -> None:
+    pilot.wait("hand-back to Hold", lambda: pilot.mode in HOLDING, 5.0)
+    assert pilot.armed and pilot.altitude > 1.5, (pilot.mode, pilot.altitude, node.event_names())
+    time.sleep(2.0)  # PX4's Hold brakes on its own trajectory first
+    assert_still(pilot, 4.0, f"after the hand-back ({pilot.mode})")
+
+
+def enter_offboard(pilot: Pilot, node: Node) -> None:
+    time.sleep(3.0)  # the node connects and streams its proof of life
+    pilot.set_mode("OFFBOARD")
+    node.wait_event("control_start", 5.0)
+
+
+def test_field_mode_hover_and_hand_back(px4, tmp_path: Path) -> None:
+    sitl, pilot = px4
+    node = take_off_and_start_node(sitl, pilot, tmp_path)
+    try:
+        time.sleep(3.0)
+        assert_still(pilot, 6.0, "in Hold, before the pilot selected OFFBOARD")
+        enter_offboard(pilot, node)
+        code = node.wait(60.0)
+        summary = node.summary
+        assert code == 0 and summary["outcome"]["reason"] == "done", summary
+        errors = tracking_errors(node.steps())
+        assert max(errors) < 0.3, f"hover error max {max(errors):.2f} m"
+        assert_handed_back_holding(pilot, node)
+        pilot.land()
+        pilot.arm(10.0)  # after the flight the vehicle arms again (no LAND left on a disarmed vehicle)
+        pilot.command(400, 0)  # disarm
+    finally:
+        node.stop()
+
+
+def test_pilot_override_stops_the_node(px4, tmp_path: Path) -> None:
+    sitl, pilot = px4
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
+    try:
+        enter_offboard(pilot, node)
+        time.sleep(5.0)
+        pilot.set_mode("AUTO.LOITER")
+        node.wait_event("pilot_override", 2.0)
+        time.sleep(2.0)
+        assert_still(pilot, 5.0, "in Hold after the pilot took over")
+        assert pilot.mode == "AUTO.LOITER", pilot.modes_seen[-3:]
+        assert node.wait(20.0) == 0, node.summary
+    finally:
+        node.stop()
+
+
+def test_telemetry_loss_hands_back_to_hold(px4, tmp_path: Path) -> None:
+    sitl, pilot = px4
+    relay = LinkCutter("udp", 14540, 14600)  # PX4 -> 14540 (relay) -> the node on 14600
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0, url="udpin://127.0.0.1:14600")
+    try:
+        enter_offboard(pilot, node)
+        time.sleep(5.0)
+        relay.cut = True
+        failsafe = node.wait_event("failsafe", 3.0)
+        assert "telemetry" in str(failsafe.get("reason")), failsafe
+        assert_handed_back_holding(pilot, node)
+        relay.cut = False
+        node.wait(30.0)
+    finally:
+        node.stop()
+        relay.close()
+
+
+def test_sigterm_hands_back_and_exits_0(px4, tmp_path: Path) -> None:
+    sitl, pilot = px4
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
+    try:
+        enter_offboard(pilot, node)
+        time.sleep(5.0)
+        node.terminate()
+        assert node.wait(10.0) == 0, node.summary
+        assert_handed_back_holding(pilot, node)
+    finally:
+        node.stop()
+
+
+@pytest.mark.parametrize("kind", ["hover", "circle"])
+def test_auto_flies_at_the_scenario_height(px4, tmp_path: Path, kind: str) -> None:
+    sitl, pilot = px4
+    pilot.wait("local position", lambda: pilot.position is not None, 60.0)
+    time.sleep(10.0)  # ready to arm about 15 s after boot
+    duration = 20.0
+    node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, f"px4_auto_{kind}", kind, duration), "--auto")
+    try:
+        code = node.wait(duration + 120.0)
+        summary = node.summary
+        assert code == 0 and summary["outcome"]["reason"] == "done", summary
+        steps = node.steps()
+        heights = [s["state"][2] for s in steps]
+        assert heights and min(heights[len(heights) // 4:]) > START_HEIGHT_M - 0.5, \
+            f"flown height {min(heights) if heights else None} m, scenario at {START_HEIGHT_M} m"
+        errors = tracking_errors(steps, after_s=5.0)
+        assert max(errors) < 0.3 and rms(errors) < 0.15, f"{kind}: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
+        pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
+        pilot.arm(10.0)  # arming works after the node's landing sequence (issue 10, defect 11)
+        pilot.command(400, 0)
+    finally:
+        node.stop()
