@@ -1,20 +1,24 @@
-"""How each autopilot turns a companion's attitude target into rate setpoints, before its rate loop.
+"""How each autopilot answers a companion's attitude target, calibrated against real SITL.
 
-Calibrated against real SITL traces (``tests/data/real_sitl/``, ``docs/real-sitl.md``); the
-bridge's rate loop (``PidAttitude.update_rates``) is shared by both personalities.
+The traces (``tests/data/real_sitl/``, recorded by ``scripts/record_real_sitl.py``) give the lag
+(command to 50 % of an attitude step) and 10-90 % rise time of each real autopilot;
+``tests/test_bridge_calibration.py`` holds the bridge within 20 % of both. The bridge's rate loop
+(``PidAttitude``, PX4's structure and gains on the simulated airframe) is shared; what differs is
+the path from the target to it:
 
-- ArduPilot (``AC_AttitudeControl::input_euler_angle_roll_pitch_euler_rate_yaw`` with rate
-  feed-forward on): the target is shaped first. A square-root controller with gain
-  ``1 / ATC_INPUT_TC`` and acceleration limit ``ATC_ACCEL_R_MAX`` / ``ATC_ACCEL_P_MAX`` gives the
-  shaped target's rate, which moves toward it at most at that acceleration
-  (``input_shaping_angle``); the rate setpoint is that rate (feed-forward) plus
-  ``ATC_ANG_*_P`` times the error to the shaped target. The measured attitude follows the shaped
-  target closely, so ``ATC_INPUT_TC`` sets the lag a companion sees; the bridge adds the shaped
-  acceleration as a torque feed-forward to follow it as closely as ArduCopter does.
-- PX4 (``AttitudeControl``): no shaping of an offboard target; the rate setpoint is
-  ``MC_*_P`` times the attitude error (``PidAttitude.update``).
+- ArduPilot (``AC_AttitudeControl::input_quaternion`` with rate feed-forward): the target is
+  shaped first. A square-root controller with gain ``1 / ATC_INPUT_TC`` and acceleration limit
+  ``ATC_ACCEL_R_MAX`` / ``ATC_ACCEL_P_MAX`` gives the shaped target's rate, which moves toward it at
+  most at that acceleration (``input_shaping_angle``); the rate setpoint is that rate plus
+  ``ATC_ANG_*_P`` times the error to the shaped target. ArduCopter's rate loop follows the shaped
+  target within milliseconds; the bridge's would add about 50 ms and an overshoot, so the shaped
+  acceleration is added as a torque feed-forward. ``ATC_INPUT_TC`` is a bridge parameter.
+- PX4 (``AttitudeControl``): an offboard target is not shaped; the rate setpoint is ``MC_*_P``
+  times the attitude error. Real PX4 SIH still answers about 50 ms later and 50 % slower than the
+  bridge's loop alone, from the rate loop and motor dynamics of its airframe; a first-order lag
+  of ``PX4_RESPONSE_LAG_S`` on the target stands for them. It is a calibration, not a PX4 algorithm.
 
-``step_response`` measures a step the same way on a real trace and on the bridge.
+``step_response`` and ``segment_steps`` measure a step the same way on a real trace and on the bridge.
 """
 
 from __future__ import annotations
@@ -25,7 +29,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from rasmc_offboard.controllers.base import clamp, wrap_pi
-from rasmc_offboard.types import AttitudeTarget, VehicleState
+from rasmc_offboard.controllers.pid import PidAttitude
+from rasmc_offboard.types import AttitudeTarget, BodyTorques, VehicleState
+
+PX4_RESPONSE_LAG_S = 0.07  # fitted to PX4 SIH (docs/real-sitl.md): lag 0.20 / rise 0.26 s against 0.19 / 0.30 s
+RESTART_TICKS = 2.5  # a pause longer than this many inner-loop periods restarts the shaping from the vehicle
 
 
 def sqrt_controller(error: float, p: float, accel_max: float, dt: float) -> float:
@@ -69,10 +77,16 @@ class ArduPilotShaping:
         self._angles = [st.phi, st.theta, st.psi]
         self._rates = [st.p, st.q, st.r]
 
+    def torques(self, t: float, st: VehicleState, target: AttitudeTarget, inner: PidAttitude,
+                inertia: tuple[float, float, float], input_tc_s: float) -> BodyTorques:
+        tq = inner.update_rates(t, st, *self.rates(t, st, target, input_tc_s))
+        ff = self.torque_feedforward(inertia)
+        return BodyTorques(tq.roll + ff[0], tq.pitch + ff[1], tq.yaw + ff[2])
+
     def rates(self, t: float, st: VehicleState, target: AttitudeTarget,
               input_tc_s: float) -> tuple[float, float, float]:
         """Body rate setpoints for ``target``; the shaping restarts from the vehicle after a pause."""
-        if self._last_t is None or t - self._last_t > 2.5 * self.dt:
+        if self._last_t is None or t - self._last_t > RESTART_TICKS * self.dt:
             self.reset(st)
         self._last_t = t
         dt = self.dt
@@ -102,6 +116,24 @@ class ArduPilotShaping:
         its own without this (``docs/real-sitl.md``).
         """
         return (inertia[0] * self.accel[0], inertia[1] * self.accel[1], inertia[2] * self.accel[2])
+
+
+class Px4Response:
+    """PX4: the target, lagged by ``PX4_RESPONSE_LAG_S`` (roll and pitch), into PX4's attitude P and rate loop."""
+
+    def __init__(self, rate_hz: float, lag_s: float = PX4_RESPONSE_LAG_S) -> None:
+        self.dt = 1.0 / rate_hz
+        self.alpha = 1.0 - math.exp(-self.dt / lag_s)
+        self._roll = self._pitch = 0.0
+        self._last_t: float | None = None
+
+    def torques(self, t: float, st: VehicleState, target: AttitudeTarget, inner: PidAttitude) -> BodyTorques:
+        if self._last_t is None or t - self._last_t > RESTART_TICKS * self.dt:
+            self._roll, self._pitch = st.phi, st.theta
+        self._last_t = t
+        self._roll += self.alpha * (target.roll - self._roll)
+        self._pitch += self.alpha * (target.pitch - self._pitch)
+        return inner.update(t, st, AttitudeTarget(target.thrust_n, self._roll, self._pitch, target.yaw))
 
 
 def euler_to_body_rates(phi: float, theta: float, dphi: float, dtheta: float, dpsi: float) -> tuple[float, float,
@@ -154,12 +186,16 @@ def segment_steps(segment: dict) -> list[tuple[float, float, StepResponse]]:
     """Every command step in a recorded step segment (``scripts/record_real_sitl.py``'s format).
 
     ``segment["axis"]`` is ``roll`` or ``pitch``; ``commands`` rows are ``[t, roll, pitch, thrust]``,
-    ``attitude`` rows ``[t, time_boot_ms, roll, pitch, yaw, ...]`` (MAVLink's NED/FRD, seconds on one
-    clock). Returns ``(before, after, response)`` per step.
+    ``attitude`` rows ``[t, time_boot_ms, roll, pitch, yaw, ...]`` (MAVLink's NED/FRD; ``t`` in
+    seconds on the commands' clock). A sample is placed at its ``time_boot_ms`` on that clock (the
+    offset of the least-delayed sample), so a late delivery on a loaded host does not count as
+    vehicle lag. Returns ``(before, after, response)`` per step.
     """
     column = {"roll": 1, "pitch": 2}[segment["axis"]]
-    t = [row[0] for row in segment["attitude"]]
-    angle = [row[column + 1] for row in segment["attitude"]]
+    rows = segment["attitude"]
+    offset = min(row[0] - row[1] / 1000.0 for row in rows)
+    t = [row[1] / 1000.0 + offset for row in rows]
+    angle = [row[column + 1] for row in rows]
     commands = segment["commands"]
     out = []
     for prev, row in itertools.pairwise(commands):

@@ -34,7 +34,7 @@ from rasmc_offboard.controllers.pid import PidAttitude, PidPosition
 from rasmc_offboard.profile import Profile
 from rasmc_offboard.scenario import Scenario
 from rasmc_offboard.types import AttitudeTarget, ControlInput, Reference, VehicleState
-from sim_bridge.attitude_shaping import ArduPilotShaping, angle_boost
+from sim_bridge.attitude_shaping import ArduPilotShaping, Px4Response, angle_boost
 from sim_bridge.mixer import Mixer
 from sim_bridge.modes import Behaviour, Mode, Personality
 from sim_bridge.params import Params
@@ -133,7 +133,7 @@ class Autopilot:
         gains = profile.controllers.pid
         self.inner_hz = inner_hz
         self.inner = PidAttitude(gains, profile.vehicle.inertia_kgm2, profile.limits.torque_max_nm, inner_hz)
-        self.shaping = None if personality.is_px4 else ArduPilotShaping(inner_hz)
+        self.shaping = Px4Response(inner_hz) if personality.is_px4 else ArduPilotShaping(inner_hz)
         self.position_hz = min(profile.loops.position_hz, inner_hz)
         self.position = PidPosition(gains, gravity, self._thrust_limits(), self.position_hz)
         self.torque_max = profile.limits.torque_max_nm
@@ -466,12 +466,13 @@ class Autopilot:
         return ControlInput(target.thrust_n, tq.roll, tq.pitch, tq.yaw)
 
     def _fly_shaped(self, t: float, st: VehicleState, target: AttitudeTarget) -> ControlInput:
-        """A companion's attitude target through ArduPilot's input shaping (``attitude_shaping``); PX4 has none."""
-        if self.shaping is None:
-            return self._fly_attitude(t, st, target)
-        tq = self.inner.update_rates(t, st, *self.shaping.rates(t, st, target, self.params["ATC_INPUT_TC"]))
-        ff = self.shaping.torque_feedforward(self.profile.vehicle.inertia_kgm2)
-        return ControlInput(target.thrust_n, tq.roll + ff[0], tq.pitch + ff[1], tq.yaw + ff[2])
+        """A companion's attitude target through the autopilot's own response to it (``attitude_shaping``)."""
+        if isinstance(self.shaping, Px4Response):
+            tq = self.shaping.torques(t, st, target, self.inner)
+        else:
+            tq = self.shaping.torques(t, st, target, self.inner, self.profile.vehicle.inertia_kgm2,
+                                      self.params["ATC_INPUT_TC"])
+        return ControlInput(target.thrust_n, tq.roll, tq.pitch, tq.yaw)
 
     def _fly_position(self, t: float, st: VehicleState, ref: Reference, level: bool = False) -> ControlInput:
         if self._tick % self._position_every == 0:

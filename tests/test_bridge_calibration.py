@@ -1,0 +1,110 @@
+"""The bridge's attitude response against the real autopilots' (traces in ``tests/data/real_sitl/``).
+
+Each personality flies the same attitude steps as the recorded real SITL flight
+(``scripts/record_real_sitl.py``: 0 -> +0.2 -> 0 -> -0.2 -> 0 rad on roll, then pitch, at hover
+thrust, in GUIDED_NOGPS or OFFBOARD), measured by the same ``segment_steps``; the mean lag (to 50 %
+of the step) and 10-90 % rise time per axis must be within 20 % of the real autopilot's.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+from pathlib import Path
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from sim_bridge.attitude_shaping import segment_steps
+from sim_bridge.launcher import BridgeProcess
+from sim_bridge.lockstep_client import LockstepClient, Tick
+
+DATA = Path(__file__).parent / "data" / "real_sitl"
+TRACES = {"ardupilot": DATA / "arducopter.json", "px4": DATA / "px4_sih.json"}
+RATE_HZ = 100.0  # the real autopilots' ATTITUDE rate in the traces
+TOLERANCE = 0.20
+GUIDED, GUIDED_NOGPS = 4, 20
+PX4_OFFBOARD = 393216
+
+
+def mean_response(segment: dict) -> tuple[float, float]:
+    steps = segment_steps(segment)
+    assert len(steps) == 4, steps
+    return statistics.fmean(r.lag_s for *_, r in steps), statistics.fmean(r.rise_s for *_, r in steps)
+
+
+def trace(autopilot: str) -> dict:
+    path = TRACES[autopilot]
+    if not path.exists():
+        pytest.fail(f"{path} missing: record it with scripts/record_real_sitl.py (docs/real-sitl.md)")
+    return json.loads(path.read_text())
+
+
+def fly_steps(c: LockstepClient, tick: Tick, axis: str, step_rad: float, hold_s: float, hover: float) -> dict:
+    """The recorder's step sequence, answered every tick; a segment in the recorder's format."""
+    yaw = tick.euler_ned[2]
+    segment: dict = {"axis": axis, "commands": [], "attitude": []}
+    for value in (0.0, step_rad, 0.0, -step_rad, 0.0):
+        roll, pitch = (value, 0.0) if axis == "roll" else (0.0, value)
+        for _ in range(round((hold_s if value else 0.8 * hold_s) * RATE_HZ)):
+            t = tick.time_boot_ms / 1000.0
+            segment["attitude"].append([t, tick.time_boot_ms, *tick.euler_ned])
+            segment["commands"].append([t, roll, pitch, hover])
+            c.answer_attitude(tick, roll, pitch, yaw, hover)
+            tick = c.next_tick()
+    return segment
+
+
+def start_ardupilot(c: LockstepClient) -> tuple[Tick, float]:
+    assert c.attach(RATE_HZ) == 0
+    tick = c.next_tick()
+    assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, GUIDED) == 0
+    assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
+    assert c.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 2.5) == 0
+    tick = c.fly(tick, 6.0, c.answer_hold, RATE_HZ)
+    assert c.set_param("GUID_OPTIONS", 8.0, mavlink.MAV_PARAM_TYPE_INT32) == 8.0
+    hover = c.param("MOT_THST_HOVER")
+    yaw = tick.euler_ned[2]
+    tick = c.fly(tick, 0.5, lambda t: c.answer_attitude(t, 0.0, 0.0, yaw, hover), RATE_HZ)
+    assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, GUIDED_NOGPS) == 0
+    tick = c.fly(tick, 1.0, lambda t: c.answer_attitude(t, 0.0, 0.0, yaw, hover), RATE_HZ)
+    assert c.mode() == GUIDED_NOGPS
+    return tick, hover
+
+
+def start_px4(c: LockstepClient) -> tuple[Tick, float]:
+    tick = c.takeoff(RATE_HZ)
+    hover = c.param("MPC_THR_HOVER")
+    yaw = tick.euler_ned[2]
+    tick = c.fly(tick, 1.2, lambda t: c.answer_attitude(t, 0.0, 0.0, yaw, hover), RATE_HZ)
+    assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == 0
+    tick = c.fly(tick, 1.0, lambda t: c.answer_attitude(t, 0.0, 0.0, yaw, hover), RATE_HZ)
+    assert c.mode() == PX4_OFFBOARD
+    return tick, hover
+
+
+@pytest.mark.parametrize(("autopilot", "instance"), [("ardupilot", 61), ("px4", 62)])
+def test_attitude_steps_match_the_real_autopilot(autopilot: str, instance: int) -> None:
+    real = trace(autopilot)
+    args = ["--instance", str(instance), "--lockstep", "--lockstep-timeout", "5", "--no-gcs", "--plant", "f450",
+            "--autopilot", autopilot]
+    flown = {}
+    with BridgeProcess(args):
+        c = LockstepClient(instance)
+        try:
+            tick, hover = (start_ardupilot if autopilot == "ardupilot" else start_px4)(c)
+            for axis in ("roll", "pitch"):
+                flown[axis] = fly_steps(c, tick, axis, real["step_rad"], 1.0, hover)
+                tick = c.fly(c.next_tick(), 1.0, lambda t: c.answer_attitude(t, 0.0, 0.0, t.euler_ned[2], hover),
+                             RATE_HZ)
+        finally:
+            c.close()
+    compared = {}
+    for axis in ("roll", "pitch"):
+        real_lag, real_rise = mean_response(real["segments"][f"{axis}_steps"])
+        lag, rise = mean_response(flown[axis])
+        compared[f"{axis} lag"] = (round(lag, 3), round(real_lag, 3))
+        compared[f"{axis} rise"] = (round(rise, 3), round(real_rise, 3))
+    print(f"{autopilot} bridge vs real (s): {compared}")
+    off = {k: v for k, v in compared.items() if abs(v[0] - v[1]) > TOLERANCE * v[1]}
+    assert not off, f"bridge vs real (s), beyond {TOLERANCE:.0%}: {off}; all: {compared}"
