@@ -48,7 +48,8 @@ class Pilot:
         self.statustext: list[str] = []
         self.acks: list[tuple[int, int]] = []
         self.modes_seen: list[tuple[float, str]] = []
-        self.rc_mid = False
+        self.rc_mid = autopilot == "ardupilot"  # sticks centred, as a pilot's transmitter would hold them
+        self.ground = math.nan  # altitude where the vehicle stood before its last takeoff
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._receive, daemon=True)
         self._thread.start()
@@ -150,8 +151,6 @@ class Pilot:
     def set_mode(self, name: str, timeout_s: float = 5.0) -> None:
         """Select ``name``, repeating the request until the HEARTBEAT shows it."""
         number = self.modes[name]
-        if name in ("LOITER", "ALT_HOLD"):
-            self.rc_mid = True
         params = ((mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, (number >> 16) & 0xFF, (number >> 24) & 0xFF)
                   if self.autopilot == "px4" else (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, number))
         deadline = time.monotonic() + timeout_s
@@ -175,16 +174,29 @@ class Pilot:
             time.sleep(1.0)
 
     def take_off(self, altitude_m: float = 2.5) -> None:
-        """ArduCopter: GUIDED, arm, NAV_TAKEOFF; PX4: arm, AUTO.TAKEOFF into Hold. Returns holding."""
+        """ArduCopter: GUIDED, arm, NAV_TAKEOFF; PX4: arm, AUTO.TAKEOFF into Hold. Returns holding.
+
+        Heights are measured from where the vehicle stood: PX4's local height drifts about 1 m in 30 s.
+        """
+        self.wait("local position", lambda: self.position is not None, 120.0)
         if self.autopilot == "ardupilot":
-            self.set_mode("GUIDED", timeout_s=90.0)  # refused until the EKF has a position
+            # ArduCopter takes GUIDED before it has a position (and falls back to STABILIZE at the end of its
+            # boot), but arms in GUIDED only once the EKF uses GPS (about 40 s after boot)
+            self.wait("EKF using GPS", lambda: any("using GPS" in t for t in self.statustext), 120.0)
+            self.set_mode("GUIDED")
+            self.ground = self.altitude
             self.arm()
-            self.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m)
+            assert self.mode == "GUIDED", f"armed in {self.mode}"
+            assert self.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m) == 0, self.statustext[-3:]
         else:
-            self.wait("local position", lambda: self.position is not None, 60.0)
+            self.ground = self.altitude
             self.arm()
             self.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, math.nan)
-        self.wait("takeoff", lambda: self.altitude > altitude_m - 0.3, 40.0)
+        if self.autopilot == "px4":  # PX4 switches to Hold by itself at MIS_TAKEOFF_ALT
+            self.wait("takeoff into Hold", lambda: self.mode == "AUTO.LOITER" and self.altitude - self.ground > 1.0,
+                      40.0)
+        else:
+            self.wait("takeoff", lambda: self.altitude - self.ground > altitude_m - 0.3, 40.0)
         self.wait("settled", lambda: self.speed < 0.2, 15.0)
 
     def land(self) -> None:

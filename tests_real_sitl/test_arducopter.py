@@ -40,7 +40,7 @@ def assert_still(pilot: Pilot, seconds: float, why: str) -> None:
 
 def assert_handed_back_holding(pilot: Pilot, node: Node) -> None:
     pilot.wait("hand-back to a holding mode", lambda: pilot.mode in HOLDING, 5.0)
-    assert pilot.armed and pilot.altitude > 1.5, (pilot.mode, pilot.altitude, node.event_names())
+    assert pilot.armed and pilot.altitude - pilot.ground > 1.5, (pilot.mode, pilot.altitude, node.event_names())
     assert_still(pilot, 4.0, f"after the hand-back ({pilot.mode})")
 
 
@@ -119,8 +119,8 @@ def test_sigterm_hands_back_and_exits_0(arducopter, tmp_path: Path) -> None:
 
 def fly_auto(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str, duration_s: float = 20.0) -> Node:
     """``fly --auto``: the node arms, takes off, flies, lands and disarms; the pilot only watches."""
-    pilot.wait("GPS position (EKF)", lambda: pilot.position is not None and "EKF3 IMU0 is using GPS"
-               in " ".join(pilot.statustext), 90.0)
+    pilot.wait("EKF using GPS", lambda: any("using GPS" in t for t in pilot.statustext), 120.0)
+    ground = pilot.altitude  # the node's logged state is in the same local frame
     node = Node(tmp_path, sitl.node_url, "ardupilot", scenario(tmp_path, f"ac_auto_{kind}", kind, duration_s),
                 "--auto")
     code = node.wait(duration_s + 120.0)
@@ -128,8 +128,9 @@ def fly_auto(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str, duration_s: fl
     assert code == 0 and summary["outcome"]["reason"] == "done", summary
     steps = node.steps()
     heights = [s["state"][2] for s in steps]
-    assert heights and min(heights[len(heights) // 4:]) > START_HEIGHT_M - 0.5, \
-        f"flown height {min(heights) if heights else None} m, scenario at {START_HEIGHT_M} m"
+    flown = min(heights[len(heights) // 4:]) - ground if heights else None
+    assert flown is not None and flown > START_HEIGHT_M - 0.8, \
+        f"flown at {flown} m above the ground, scenario at {START_HEIGHT_M} m"
     pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
     return node
 

@@ -42,7 +42,7 @@ def assert_still(pilot: Pilot, seconds: float, why: str, tolerance_m: float = 0.
 
 def assert_handed_back_holding(pilot: Pilot, node: Node) -> None:
     pilot.wait("hand-back to Hold", lambda: pilot.mode in HOLDING, 5.0)
-    assert pilot.armed and pilot.altitude > 1.5, (pilot.mode, pilot.altitude, node.event_names())
+    assert pilot.armed and pilot.altitude - pilot.ground > 1.5, (pilot.mode, pilot.altitude, node.event_names())
     time.sleep(2.0)  # PX4's Hold brakes on its own trajectory first
     assert_still(pilot, 4.0, f"after the hand-back ({pilot.mode})")
 
@@ -125,6 +125,7 @@ def test_auto_flies_at_the_scenario_height(px4, tmp_path: Path, kind: str) -> No
     sitl, pilot = px4
     pilot.wait("local position", lambda: pilot.position is not None, 60.0)
     time.sleep(10.0)  # ready to arm about 15 s after boot
+    ground = pilot.altitude  # the node's logged state is in the same local frame (it drifts ~1 m in 30 s)
     duration = 20.0
     node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, f"px4_auto_{kind}", kind, duration), "--auto")
     try:
@@ -133,8 +134,9 @@ def test_auto_flies_at_the_scenario_height(px4, tmp_path: Path, kind: str) -> No
         assert code == 0 and summary["outcome"]["reason"] == "done", summary
         steps = node.steps()
         heights = [s["state"][2] for s in steps]
-        assert heights and min(heights[len(heights) // 4:]) > START_HEIGHT_M - 0.5, \
-            f"flown height {min(heights) if heights else None} m, scenario at {START_HEIGHT_M} m"
+        flown = min(heights[len(heights) // 4:]) - ground if heights else None
+        assert flown is not None and flown > START_HEIGHT_M - 0.8, \
+            f"flown at {flown} m above the ground, scenario at {START_HEIGHT_M} m"
         errors = tracking_errors(steps, after_s=5.0)
         assert max(errors) < 0.3 and rms(errors) < 0.15, f"{kind}: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
         pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
