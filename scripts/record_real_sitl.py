@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import struct
 import sys
 import time
 from collections.abc import Callable
@@ -45,7 +46,7 @@ PX4_POSCTL, PX4_OFFBOARD = px4_mode(3), px4_mode(6)
 PX4_TAKEOFF, PX4_HOLD, PX4_LAND = px4_mode(4, 2), px4_mode(4, 3), px4_mode(4, 6)
 
 # A setpoint: ("attitude", roll, pitch, thrust) | ("actuator", roll_torque, thrust) | ("velocity", vn, ve, vd)
-Setpoint = tuple
+Setpoint = tuple  # a kind name, then its values (None as an attitude thrust: hold the height)
 
 
 class Session:
@@ -71,6 +72,14 @@ class Session:
         self.heartbeat_times: list[float] = []
         self.throttle: list[tuple[float, float]] = []  # VFR_HUD.throttle (ArduCopter: the output throttle)
         self.autopilot_version: mavlink.MAVLink_message | None = None
+        self.stream_kind = "none"  # what ``hold_stream`` keeps sending
+        self._stream: Setpoint | None = None
+        self._next_send = 0.0
+        self.rc_mid = False  # keep sending RC_CHANNELS_OVERRIDE with every stick centred (ArduCopter LOITER)
+        self._next_rc = 0.0
+        self.yaw_hold = 0.0  # heading of every setpoint
+        self.z_hold = 0.0  # height (NED z) the altitude hold keeps
+        self.trim = 0.5  # the altitude hold's hover thrust
 
     def now(self) -> float:
         return time.monotonic() - self.t0
@@ -157,7 +166,6 @@ class Session:
                 msg = self.conn.recv_match(type="PARAM_VALUE", blocking=True, timeout=0.05)
                 if msg is not None and msg.param_id == name:
                     if msg.param_type == mavlink.MAV_PARAM_TYPE_INT32 and self.autopilot == "px4":
-                        import struct
                         return float(struct.unpack("<i", struct.pack("<f", msg.param_value))[0])
                     return round(float(msg.param_value), 6)
         return None
@@ -210,17 +218,12 @@ class Session:
 
     # --- setpoint streams ---------------------------------------------------------------
 
-    stream_kind: str = "none"
-    _stream: Setpoint | None = None
-    _next_send: float = 0.0
 
     def hold_stream(self, sp: Setpoint | None) -> None:
         """Keep sending ``sp`` at RATE_HZ whenever the session pumps (None: stop)."""
         self._stream = sp
         self.stream_kind = "none" if sp is None else sp[0]
 
-    rc_mid: bool = False  # keep sending RC_CHANNELS_OVERRIDE with every stick centred (ArduCopter LOITER)
-    _next_rc: float = 0.0
 
     def _send_stream(self) -> None:
         sp = self._stream
@@ -235,8 +238,6 @@ class Session:
 
     # Altitude hold for attitude setpoints whose thrust is None: a PI-D loop on thrust around ``trim`` keeps the
     # vehicle at ``z_hold`` (NED) while the attitude steps run; ``trim`` ends as the measured hover thrust.
-    z_hold: float = 0.0
-    trim: float = 0.5
     HOLD_P, HOLD_I, HOLD_D = 0.05, 0.02, 0.08  # thrust per m, per m s, per m/s
 
     def held_thrust(self) -> float:
@@ -274,7 +275,6 @@ class Session:
         if self.segment is not None:
             self.segment["commands"].append([round(self.now(), 4), *(round(float(v), 4) for v in sp[1:])])
 
-    yaw_hold: float = 0.0
 
     def fly(self, seconds: float, sp: Setpoint | None) -> None:
         """Stream ``sp`` for ``seconds`` (None: stream whatever is held), receiving meanwhile."""
