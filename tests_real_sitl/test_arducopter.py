@@ -120,6 +120,7 @@ def test_sigterm_hands_back_and_exits_0(arducopter, tmp_path: Path) -> None:
 def fly_auto(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str, duration_s: float = 20.0) -> Node:
     """``fly --auto``: the node arms, takes off, flies, lands and disarms; the pilot only watches."""
     pilot.wait("EKF using GPS", lambda: any("using GPS" in t for t in pilot.statustext), 120.0)
+    pilot.wait("local position", lambda: pilot.position is not None, 30.0)
     ground = pilot.altitude  # the node's logged state is in the same local frame
     node = Node(tmp_path, sitl.node_url, "ardupilot", scenario(tmp_path, f"ac_auto_{kind}", kind, duration_s),
                 "--auto")
@@ -143,18 +144,31 @@ def test_auto_flies_at_the_scenario_height(arducopter, tmp_path: Path, kind: str
     assert max(errors) < 0.15 and rms(errors) < 0.08, f"{kind}: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
 
 
+def fly_field_circle(sitl: Sitl, pilot: Pilot, tmp_path: Path) -> list[float]:
+    """Field mode: the pilot takes off and selects GUIDED_NOGPS at once; the node flies a 20 s circle."""
+    node = take_off_and_start_node(sitl, pilot, tmp_path, kind="circle", duration_s=20.0)
+    try:
+        time.sleep(3.0)
+        pilot.set_mode("GUIDED_NOGPS")
+        node.wait_event("control_start", 5.0)
+        code = node.wait(60.0)
+        assert code == 0 and node.summary["outcome"]["reason"] == "done", node.summary
+        assert_handed_back_holding(pilot, node)
+        return tracking_errors(node.steps(), after_s=5.0)
+    finally:
+        node.stop()
+
+
 @pytest.mark.parametrize("sitl_params", [{"SIM_WIND_SPD": 5.0, "SIM_WIND_DIR": 180.0, "SIM_WIND_T": 1}],
                          ids=["wind_5mps"])
-def test_auto_circle_in_wind(arducopter, tmp_path: Path) -> None:
+def test_circle_in_wind(arducopter, tmp_path: Path) -> None:
     sitl, pilot = arducopter
-    node = fly_auto(sitl, pilot, tmp_path, "circle")
-    errors = tracking_errors(node.steps(), after_s=5.0)
+    errors = fly_field_circle(sitl, pilot, tmp_path)
     assert max(errors) < 0.3, f"wind 5 m/s: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
 
 
 @pytest.mark.parametrize("sitl_params", [{"SIM_ENGINE_FAIL": 1, "SIM_ENGINE_MUL": 0.85}], ids=["motor1_0.85"])
-def test_auto_circle_with_a_weak_motor(arducopter, tmp_path: Path) -> None:
+def test_circle_with_a_weak_motor(arducopter, tmp_path: Path) -> None:
     sitl, pilot = arducopter
-    node = fly_auto(sitl, pilot, tmp_path, "circle")
-    errors = tracking_errors(node.steps(), after_s=5.0)
+    errors = fly_field_circle(sitl, pilot, tmp_path)
     assert max(errors) < 0.3, f"motor 1 at 0.85: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
