@@ -150,6 +150,8 @@ class LinkCutter:
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=3)
+        for sock in (self._server,) if self.kind == "tcp" else (self._px4, self._node):
+            sock.close()
 
     def _run(self) -> None:
         if self.kind == "tcp":

@@ -27,7 +27,8 @@ def take_off_and_start_node(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str 
     return Node(tmp_path, url or sitl.node_url, "px4", scenario(tmp_path, f"px4_{kind}", kind, duration_s))
 
 
-def assert_still(pilot: Pilot, seconds: float, why: str, tolerance_m: float = 0.5) -> None:
+def assert_still(pilot: Pilot, seconds: float, why: str, tolerance_m: float = 1.0) -> None:
+    """PX4 SIH's Hold wanders up to about 0.6 m in 6 s with its simulated GPS: a take-over moves metres."""
     z0, (x0, y0) = pilot.altitude, pilot.xy
     end = time.monotonic() + seconds
     worst_z = worst_xy = 0.0
@@ -49,7 +50,7 @@ def assert_handed_back_holding(pilot: Pilot, node: Node) -> None:
 
 def enter_offboard(pilot: Pilot, node: Node) -> None:
     time.sleep(3.0)  # the node connects and streams its proof of life
-    pilot.set_mode("OFFBOARD")
+    pilot.set_mode("OFFBOARD", timeout_s=15.0)  # a pilot retries until the node's stream is up
     node.wait_event("control_start", 5.0)
 
 
