@@ -108,3 +108,35 @@ def test_attitude_steps_match_the_real_autopilot(autopilot: str, instance: int) 
     print(f"{autopilot} bridge vs real (s): {compared}")
     off = {k: v for k, v in compared.items() if abs(v[0] - v[1]) > TOLERANCE * v[1]}
     assert not off, f"bridge vs real (s), beyond {TOLERANCE:.0%}: {off}; all: {compared}"
+
+
+def test_ardupilot_shaping_and_boost_follow_their_parameters() -> None:
+    """ATC_INPUT_TC sets the response (0.05 s: a much shorter rise; the lag is then mostly the acceleration
+    limit's); ATC_ANGLE_BOOST keeps a tilted hover throttle level."""
+    instance = 63
+    args = ["--instance", str(instance), "--lockstep", "--lockstep-timeout", "5", "--no-gcs", "--plant", "f450",
+            "--autopilot", "ardupilot"]
+    with BridgeProcess(args):
+        c = LockstepClient(instance)
+        try:
+            tick, hover = start_ardupilot(c)
+            responses = {}
+            for tc in (0.15, 0.05):
+                assert c.set_param("ATC_INPUT_TC", tc) == pytest.approx(tc)
+                segment = fly_steps(c, tick, "roll", 0.2, 1.0, hover)
+                responses[tc] = mean_response(segment)
+                tick = c.fly(c.next_tick(), 1.0, lambda t: c.answer_attitude(t, 0.0, 0.0, t.euler_ned[2], hover),
+                             RATE_HZ)
+            climb = {}
+            for boost in (1.0, 0.0):
+                assert c.set_param("ATC_ANGLE_BOOST", boost, mavlink.MAV_PARAM_TYPE_INT32) == boost
+                yaw = tick.euler_ned[2]
+                tick = c.fly(tick, 1.5, lambda t, yaw=yaw: c.answer_attitude(t, 0.3, 0.0, yaw, hover), RATE_HZ)
+                climb[boost] = tick.velocity_ned[2]  # NED: > 0 descends
+                tick = c.fly(tick, 1.5, lambda t, yaw=yaw: c.answer_attitude(t, -0.3, 0.0, yaw, hover), RATE_HZ)
+                tick = c.fly(tick, 2.0, lambda t: c.answer_attitude(t, 0.0, 0.0, t.euler_ned[2], hover), RATE_HZ)
+        finally:
+            c.close()
+    (lag_slow, rise_slow), (lag_fast, rise_fast) = responses[0.15], responses[0.05]
+    assert rise_fast < 0.6 * rise_slow and lag_fast < lag_slow - 0.01, responses
+    assert abs(climb[1.0]) < 0.15 and climb[0.0] > 0.4, climb
