@@ -43,6 +43,7 @@ from rasmc_offboard.controllers.pid import PidAttitude, PidPosition
 from rasmc_offboard.profile import Profile
 from rasmc_offboard.scenario import Scenario
 from rasmc_offboard.types import AttitudeTarget, ControlInput, Reference, VehicleState
+from sim_bridge.attitude_shaping import ArduPilotShaping, Px4Response, angle_boost
 from sim_bridge.home import HOME_ALT_M
 from sim_bridge.mixer import Mixer
 from sim_bridge.modes import Behaviour, Mode, Personality
@@ -145,6 +146,7 @@ class Autopilot:
         gains = profile.controllers.pid
         self.inner_hz = inner_hz
         self.inner = PidAttitude(gains, profile.vehicle.inertia_kgm2, profile.limits.torque_max_nm, inner_hz)
+        self.shaping = Px4Response(inner_hz) if personality.is_px4 else ArduPilotShaping(inner_hz)
         self.position_hz = min(profile.loops.position_hz, inner_hz)
         self.position = PidPosition(gains, gravity, self._thrust_limits(), self.position_hz)
         self.torque_max = profile.limits.torque_max_nm
@@ -503,6 +505,15 @@ class Autopilot:
         tq = self.inner.update(t, st, target)
         return ControlInput(target.thrust_n, tq.roll, tq.pitch, tq.yaw)
 
+    def _fly_shaped(self, t: float, st: VehicleState, target: AttitudeTarget) -> ControlInput:
+        """A companion's attitude target through the autopilot's own response to it (``attitude_shaping``)."""
+        if isinstance(self.shaping, Px4Response):
+            tq = self.shaping.torques(t, st, target, self.inner)
+        else:
+            tq = self.shaping.torques(t, st, target, self.inner, self.profile.vehicle.inertia_kgm2,
+                                      self.params["ATC_INPUT_TC"])
+        return ControlInput(target.thrust_n, tq.roll, tq.pitch, tq.yaw)
+
     def _fly_position(self, t: float, st: VehicleState, ref: Reference, level: bool = False) -> ControlInput:
         if self._tick % self._position_every == 0:
             target = self.position.update(t, st, ref)
@@ -613,18 +624,18 @@ class Autopilot:
     def _fly_setpoint(self, t: float, st: VehicleState, sp: Setpoint) -> ControlInput:
         full = self.full_thrust_n
         if sp.kind == "attitude":
-            thrust = clamp(sp.thrust, 0.0, 1.0) * full
+            thrust = clamp(sp.thrust, 0.0, 1.0)
             if not self.personality.is_px4 and self.params["ATC_ANGLE_BOOST"]:
-                thrust = min(full, thrust / max(math.cos(st.phi) * math.cos(st.theta), 0.1))
-            return self._fly_attitude(t, st, AttitudeTarget(thrust, sp.roll, sp.pitch, sp.yaw))
+                thrust = min(angle_boost(thrust, st.phi, st.theta), 1.0)  # the measured lean, as ArduCopter
+            return self._fly_shaped(t, st, AttitudeTarget(thrust * full, sp.roll, sp.pitch, sp.yaw))
         if sp.kind == "climb":
-            return self._fly_attitude(t, st, AttitudeTarget(self._climb_thrust(st, sp), sp.roll, sp.pitch, sp.yaw))
+            return self._fly_shaped(t, st, AttitudeTarget(self._climb_thrust(st, sp), sp.roll, sp.pitch, sp.yaw))
         if sp.kind == "rates":
             tq = self.inner.update_rates(t, st, *sp.rates)
-            thrust = clamp(sp.thrust, 0.0, 1.0) * full
+            thrust = clamp(sp.thrust, 0.0, 1.0)
             if not self.personality.is_px4 and self.params["ATC_ANGLE_BOOST"]:
-                thrust = min(full, thrust / max(math.cos(st.phi) * math.cos(st.theta), 0.1))
-            return ControlInput(thrust, tq.roll, tq.pitch, tq.yaw)
+                thrust = min(angle_boost(thrust, st.phi, st.theta), 1.0)
+            return ControlInput(thrust * full, tq.roll, tq.pitch, tq.yaw)
         if sp.kind == "torque":
             tx, ty, tz = self.torque_max
             r, p, y = (clamp(v, -1.0, 1.0) for v in sp.torque)

@@ -1,0 +1,207 @@
+"""How each autopilot answers a companion's attitude target, calibrated against real SITL.
+
+The traces (``tests/data/real_sitl/``, recorded by ``scripts/record_real_sitl.py``) give the lag
+(command to 50 % of an attitude step) and 10-90 % rise time of each real autopilot;
+``tests/test_bridge_calibration.py`` holds the bridge within 20 % of both. The bridge's rate loop
+(``PidAttitude``, PX4's structure and gains on the simulated airframe) is shared; what differs is
+the path from the target to it:
+
+- ArduPilot (``AC_AttitudeControl::input_quaternion`` with rate feed-forward): the target is
+  shaped first. A square-root controller with gain ``1 / ATC_INPUT_TC`` and acceleration limit
+  ``ATC_ACCEL_R_MAX`` / ``ATC_ACCEL_P_MAX`` gives the shaped target's rate, which moves toward it at
+  most at that acceleration (``input_shaping_angle``); the rate setpoint is that rate plus
+  ``ATC_ANG_*_P`` times the error to the shaped target. ArduCopter's rate loop follows the shaped
+  target within milliseconds; the bridge's would add about 50 ms and an overshoot, so the shaped
+  acceleration is added as a torque feed-forward. ``ATC_INPUT_TC`` is a bridge parameter.
+- PX4 (``AttitudeControl``): an offboard target is not shaped; the rate setpoint is ``MC_*_P``
+  times the attitude error. Real PX4 SIH still answers about 50 ms later and 50 % slower than the
+  bridge's loop alone, from the rate loop and motor dynamics of its airframe; a first-order lag
+  of ``PX4_RESPONSE_LAG_S`` on the target stands for them. It is a calibration, not a PX4 algorithm.
+
+``step_response`` and ``segment_steps`` measure a step the same way on a real trace and on the bridge.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from rasmc_offboard.controllers.base import clamp, wrap_pi
+from rasmc_offboard.controllers.pid import PidAttitude
+from rasmc_offboard.types import AttitudeTarget, BodyTorques, VehicleState
+
+PX4_RESPONSE_LAG_S = 0.07  # fitted to PX4 SIH (docs/real-sitl.md): lag 0.20 / rise 0.26 s against 0.19 / 0.30 s
+RESTART_TICKS = 2.5  # a pause longer than this many inner-loop periods restarts the shaping from the vehicle
+
+
+def sqrt_controller(error: float, p: float, accel_max: float, dt: float) -> float:
+    """ArduPilot's ``sqrt_controller``: linear near zero, constant deceleration beyond; never overshoots in ``dt``."""
+    if accel_max <= 0.0:
+        out = error * p
+    elif p <= 0.0:
+        out = math.copysign(math.sqrt(2.0 * accel_max * abs(error)), error)
+    else:
+        linear = accel_max / (p * p)
+        if abs(error) > linear:
+            out = math.copysign(math.sqrt(2.0 * accel_max * (abs(error) - linear / 2.0)), error)
+        else:
+            out = error * p
+    if dt > 0.0 and abs(out) > abs(error) / dt:
+        out = error / dt
+    return out
+
+
+@dataclass(frozen=True)
+class ArduPilotShapingParams:
+    """ArduCopter's defaults (4.7-dev, read from its SITL); ``ATC_INPUT_TC`` comes with each call."""
+
+    accel_max_rad_s2: tuple[float, float, float] = (math.radians(1100.0), math.radians(1100.0), math.radians(270.0))
+    angle_p: tuple[float, float, float] = (4.5, 4.5, 4.5)  # ATC_ANG_RLL_P, ATC_ANG_PIT_P, ATC_ANG_YAW_P
+
+
+class ArduPilotShaping:
+    """Shaped roll/pitch/yaw target and its Euler rates; rate setpoints in the body frame (FLU)."""
+
+    def __init__(self, rate_hz: float, params: ArduPilotShapingParams = ArduPilotShapingParams()) -> None:
+        self.params = params
+        self.dt = 1.0 / rate_hz
+        self._angles = [0.0, 0.0, 0.0]
+        self._rates = [0.0, 0.0, 0.0]
+        self.accel = (0.0, 0.0, 0.0)  # the shaped target's angular acceleration at the last call, body frame
+        self._last_t: float | None = None
+
+    def reset(self, st: VehicleState) -> None:
+        """Start from the vehicle's attitude and rates (ArduPilot's target follows the vehicle outside these modes)."""
+        self._angles = [st.phi, st.theta, st.psi]
+        self._rates = [st.p, st.q, st.r]
+
+    def torques(self, t: float, st: VehicleState, target: AttitudeTarget, inner: PidAttitude,
+                inertia: tuple[float, float, float], input_tc_s: float) -> BodyTorques:
+        tq = inner.update_rates(t, st, *self.rates(t, st, target, input_tc_s))
+        ff = self.torque_feedforward(inertia)
+        return BodyTorques(tq.roll + ff[0], tq.pitch + ff[1], tq.yaw + ff[2])
+
+    def rates(self, t: float, st: VehicleState, target: AttitudeTarget,
+              input_tc_s: float) -> tuple[float, float, float]:
+        """Body rate setpoints for ``target``; the shaping restarts from the vehicle after a pause."""
+        if self._last_t is None or t - self._last_t > RESTART_TICKS * self.dt:
+            self.reset(st)
+        self._last_t = t
+        dt = self.dt
+        p = self.params
+        k = 1.0 / max(input_tc_s, 0.01)  # as ArduPilot: ATC_INPUT_TC 0 means 0.01 s
+        commanded = (target.roll, target.pitch, target.yaw)
+        measured = (st.phi, st.theta, st.psi)
+        euler_rates = []
+        accel = []
+        for i in range(3):
+            error = wrap_pi(commanded[i] - self._angles[i])
+            desired = sqrt_controller(error, k, p.accel_max_rad_s2[i], dt)
+            step = p.accel_max_rad_s2[i] * dt
+            change = clamp(desired - self._rates[i], -step, step)
+            accel.append(change / dt)
+            self._rates[i] += change
+            self._angles[i] = wrap_pi(self._angles[i] + self._rates[i] * dt)
+            euler_rates.append(self._rates[i] + p.angle_p[i] * wrap_pi(self._angles[i] - measured[i]))
+        self.accel = euler_to_body_rates(st.phi, st.theta, *accel)
+        return euler_to_body_rates(st.phi, st.theta, *euler_rates)
+
+    def torque_feedforward(self, inertia: tuple[float, float, float]) -> tuple[float, float, float]:
+        """Inertia times the shaped target's acceleration (N m), added to the rate loop's torque.
+
+        ArduCopter's rate loop follows its shaped target within a few milliseconds; the bridge's
+        (PX4 gains on the simulated airframe) would add about 50 ms of lag and an overshoot of
+        its own without this (``docs/real-sitl.md``).
+        """
+        return (inertia[0] * self.accel[0], inertia[1] * self.accel[1], inertia[2] * self.accel[2])
+
+
+class Px4Response:
+    """PX4: the target, lagged by ``PX4_RESPONSE_LAG_S`` (roll and pitch), into PX4's attitude P and rate loop."""
+
+    def __init__(self, rate_hz: float, lag_s: float = PX4_RESPONSE_LAG_S) -> None:
+        self.dt = 1.0 / rate_hz
+        self.alpha = 1.0 - math.exp(-self.dt / lag_s)
+        self._roll = self._pitch = 0.0
+        self._last_t: float | None = None
+
+    def torques(self, t: float, st: VehicleState, target: AttitudeTarget, inner: PidAttitude) -> BodyTorques:
+        if self._last_t is None or t - self._last_t > RESTART_TICKS * self.dt:
+            self._roll, self._pitch = st.phi, st.theta
+        self._last_t = t
+        self._roll += self.alpha * (target.roll - self._roll)
+        self._pitch += self.alpha * (target.pitch - self._pitch)
+        return inner.update(t, st, AttitudeTarget(target.thrust_n, self._roll, self._pitch, target.yaw))
+
+
+def euler_to_body_rates(phi: float, theta: float, dphi: float, dtheta: float, dpsi: float) -> tuple[float, float,
+                                                                                                      float]:
+    sph, cph = math.sin(phi), math.cos(phi)
+    sth, cth = math.sin(theta), math.cos(theta)
+    return dphi - sth * dpsi, cph * dtheta + sph * cth * dpsi, -sph * dtheta + cph * cth * dpsi
+
+
+def angle_boost(thrust: float, roll: float, pitch: float) -> float:
+    """ArduCopter's ``ATC_ANGLE_BOOST``: throttle divided by the cosine of the lean angle (at most x10).
+
+    The lean is the vehicle's own (``AC_AttitudeControl::thrust_vector_rotation_angles``: the body
+    thrust vector against the vertical), so callers pass the measured roll and pitch."""
+    return thrust / clamp(math.cos(roll) * math.cos(pitch), 0.1, 1.0)
+
+
+@dataclass(frozen=True)
+class StepResponse:
+    lag_s: float  # command step to 50 % of the step
+    rise_s: float  # 10 % to 90 %
+
+
+def step_response(t: Sequence[float], angle: Sequence[float], t_step: float, before: float,
+                  after: float) -> StepResponse:
+    """Lag and 10-90 % rise time of ``angle`` (sampled at ``t``) for a command step at ``t_step``.
+
+    The crossing times are interpolated linearly between samples; the baseline is the command
+    before the step (the vehicles track a held attitude to within a few mrad).
+    """
+    amplitude = after - before
+    if amplitude == 0.0:
+        raise ValueError("a step of zero size")
+
+    def crossing(level: float) -> float:
+        prev_t, prev_y = None, None
+        for ti, ai in zip(t, angle):
+            if ti < t_step:
+                continue
+            y = (ai - before) / amplitude
+            if y >= level:
+                if prev_t is None:
+                    return ti
+                return prev_t + (level - prev_y) / (y - prev_y) * (ti - prev_t)
+            prev_t, prev_y = ti, y
+        raise ValueError(f"the response never reached {level:.0%} of the step")
+
+    t10, t50, t90 = crossing(0.1), crossing(0.5), crossing(0.9)
+    return StepResponse(t50 - t_step, t90 - t10)
+
+
+def segment_steps(segment: dict) -> list[tuple[float, float, StepResponse]]:
+    """Every command step in a recorded step segment (``scripts/record_real_sitl.py``'s format).
+
+    ``segment["axis"]`` is ``roll`` or ``pitch``; ``commands`` rows are ``[t, roll, pitch, thrust]``,
+    ``attitude`` rows ``[t, time_boot_ms, roll, pitch, yaw, ...]`` (MAVLink's NED/FRD; ``t`` in
+    seconds on the commands' clock). A sample is placed at its ``time_boot_ms`` on that clock (the
+    offset of the least-delayed sample), so a late delivery on a loaded host does not count as
+    vehicle lag. Returns ``(before, after, response)`` per step.
+    """
+    column = {"roll": 1, "pitch": 2}[segment["axis"]]
+    rows = segment["attitude"]
+    offset = min(row[0] - row[1] / 1000.0 for row in rows)
+    t = [row[1] / 1000.0 + offset for row in rows]
+    angle = [row[column + 1] for row in rows]
+    commands = segment["commands"]
+    out = []
+    for prev, row in itertools.pairwise(commands):
+        if row[column] != prev[column]:
+            out.append((prev[column], row[column], step_response(t, angle, row[0], prev[column], row[column])))
+    return out
