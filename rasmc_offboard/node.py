@@ -77,6 +77,7 @@ LOCKSTEP_IDLE = 2.0  # its param1 for "tick answered, no setpoint" (docs/lockste
 HANDBACK_CONFIRM_S = 3.0  # a hand-back mode must show in the HEARTBEAT within this
 LAND_TIMEOUT_S = 60.0
 DISARM_TIMEOUT_S = 5.0
+LAND_SILENCE_S = 3.0  # telemetry silent this long while landing: stop waiting for a touchdown it cannot see
 HEARTBEAT_PERIOD_S = 1.0
 MAV_TYPE_ONBOARD_CONTROLLER = 18
 MAV_AUTOPILOT_INVALID = 8
@@ -764,9 +765,15 @@ class OffboardNode:
         return self.t0_ms is not None
 
     async def _land_and_disarm(self) -> None:
+        """Wait for the touchdown the autopilot reports, then the disarm; never disarm blind."""
         status = self.client.status
         deadline = time.monotonic() + LAND_TIMEOUT_S
         while status.armed and not status.on_ground and time.monotonic() < deadline:
+            last = self.watchdog.last
+            if last is not None and time.monotonic() - last > LAND_SILENCE_S:
+                self.log.event("landing_unseen", self._scenario_time(),
+                               why=f"no telemetry for {LAND_SILENCE_S:g} s: the autopilot's LAND goes on unwatched")
+                return
             await asyncio.sleep(0.01)
         self.log.event("landed", self._scenario_time(), on_ground=status.on_ground, armed=status.armed)
         if status.on_ground:

@@ -42,6 +42,8 @@ COPY_IGNORE = shutil.ignore_patterns(".git", ".venv", "out", ".pytest_cache", ".
 E2E = "tests/test_safety_e2e.py"
 SITL = "tests/test_sitl_e2e.py"
 HOSTILE = "tests/test_bridge_hostile.py"
+FIELD = "tests/test_field_mode.py"
+RULES = "tests/test_node_autopilot_rules.py"
 HOSTILE_FILTER = f"{HOSTILE}::test_bad_telemetry_from_the_autopilots_address_is_counted_by_reason_and_never_used"
 
 
@@ -122,8 +124,8 @@ MUTATIONS = [
              (f"{E2E}::test_an_exception_in_the_control_path_hands_back_to_hold",
               f"{E2E}::test_telemetry_that_turns_non_finite_stops_the_stream_and_hands_back")),
     Mutation("node: a rejected sample is answered with the last setpoint, in every phase", "rasmc_offboard/node.py",
-             "elif state is None and self.last_setpoint is not None:",
-             "elif self.phase == Phase.IN_CONTROL and self.last_setpoint is not None:",
+             "elif self.last_setpoint is not None and (state is None or (",
+             "elif self.last_setpoint is not None and self.phase == Phase.IN_CONTROL and (state is None or (",
              (HOSTILE_FILTER,)),
     Mutation("node: a non-finite setpoint is never sent", "rasmc_offboard/node.py",
              "if not all_finite(*sp.values()):", "if False:",
@@ -138,8 +140,8 @@ MUTATIONS = [
              "self.yaw_offset = state.psi - scn.initial.yaw_rad", "self.yaw_offset = 0.0",
              (f"{E2E}::test_the_trajectory_is_flown_from_the_start_position_and_heading",)),
     Mutation("node: flown relative to the position when control began", "rasmc_offboard/node.py",
-             "self.origin = (state.x - init[0], state.y - init[1], state.z - init[2])",
-             "self.origin = (0.0, 0.0, 0.0)",
+             "self.origin = (state.x - init[0], state.y - init[1], oz)",
+             "self.origin = (0.0, 0.0, oz)",
              (f"{E2E}::test_the_trajectory_is_flown_from_the_start_position_and_heading",)),
     Mutation("node: SET_MESSAGE_INTERVAL sent", "rasmc_offboard/node.py",
              "result = await self.client.set_message_interval(message_id, rate)", "result = MAV_RESULT_ACCEPTED",
@@ -154,12 +156,43 @@ MUTATIONS = [
              "reason = fence or self.guard.update(tau, error)", "reason = fence",
              (f"{SITL}::test_sustained_tracking_error_hands_back_to_hold",)),
     Mutation("node: pilot override respected", "rasmc_offboard/node.py",
-             "if previous == offboard and new_mode != offboard and", "if False and",
+             "if self.phase == Phase.IN_CONTROL and new_mode != self.node_mode and", "if False and",
              (f"{SITL}::test_pilot_override_is_respected",)),
     Mutation("node: SIGTERM hands back", "rasmc_offboard/node.py",
-             "        if self.phase_was_in_control():\n            action",
-             "        if self.phase_was_in_control() and reason != \"signal\":\n            action",
+             "        if not (self.phase_was_in_control() or (self.opts.auto and status.armed)):",
+             "        if reason == \"signal\" or not (self.phase_was_in_control()"
+             " or (self.opts.auto and status.armed)):",
              (f"{SITL}::test_signal_mid_flight_hands_back_and_exits_cleanly",)),
+    # --- what the real autopilots taught the node (issue 10) ---------------------------------------
+    Mutation("node: nothing an autopilot would obey goes out outside the node's mode (ArduCopter GUIDED)",
+             "rasmc_offboard/node.py",
+             "        return self.opts.autopilot == \"px4\" and not modes.obeys_attitude_setpoints("
+             "self.opts.autopilot, mode)",
+             "        return True",
+             (f"{FIELD}::test_field_mode_waits_takes_over_flies_relative_and_hands_back",)),
+    Mutation("node: a mode counts only when the HEARTBEAT shows it", "rasmc_offboard/mission.py",
+             "lambda: client.status.mode == name,", "lambda: True,",
+             ("tests/test_mission.py", f"{RULES}::test_a_refused_offboard_is_an_error_not_a_flight")),
+    Mutation("node: a disarmed vehicle in the node's mode is no takeover", "rasmc_offboard/node.py",
+             "            if self.client.status.armed:\n                self._take_control(",
+             "            if True:\n                self._take_control(",
+             (f"{FIELD}::test_px4_in_offboard_while_disarmed_is_no_takeover_and_no_override",)),
+    Mutation("node: --auto takes off to the scenario's start height", "rasmc_offboard/mission.py",
+             "    takeoff = start_height_m >= TAKEOFF_MIN_HEIGHT_M", "    takeoff = False",
+             (f"{RULES}::test_every_shipped_scenario_flies_at_its_intended_height", "tests/test_mission.py")),
+    Mutation("node: the flight ends at rest before the hand-back", "rasmc_offboard/node.py",
+             "            self._bring_to_rest(tau - scn.duration_s, state)",
+             "            self._finish(\"done\", \"trajectory complete\")",
+             (f"{RULES}::test_a_flight_ends_at_rest_before_the_hand_back",)),
+    Mutation("node: the hover-thrust estimate learns only airborne", "rasmc_offboard/node.py",
+             "self.phase != Phase.IN_CONTROL or not status.airborne or", "self.phase != Phase.IN_CONTROL or",
+             (f"{RULES}::test_hover_estimate_does_not_learn_on_the_ground",)),
+    Mutation("node: torque setpoints refused where the autopilot ignores them", "rasmc_offboard/node.py",
+             "if version is None or version[:2] > PX4_ACTUATOR_LAST:", "if False:",
+             (f"{RULES}::test_torque_setpoints_are_refused_where_the_autopilot_ignores_them",)),
+    Mutation("safety: the oscillation guard fires on a limit cycle", "rasmc_offboard/safety.py",
+             "            if crossings >= self.min_crossings:", "            if False:",
+             ("tests/test_oscillation_guard.py",)),
     # --- what may run onboard, and how systemd runs it ---------------------------------------------
     Mutation("onboard: the node never imports SciPy", "rasmc_offboard/node.py",
              "from rasmc_offboard import modes\n", "from rasmc_offboard import modes\nimport scipy.linalg  # noqa\n",

@@ -276,8 +276,10 @@ class NodeFlights:
             profile_path = str(ROOT / "config" / f"{profile_path}.yaml")
         status_path = tmp / "status.json"
         clock = ["--realtime"] if realtime else ["--lockstep", "--lockstep-timeout", "1.5"]
+        # torque setpoints need a PX4 that still acts on them (1.13, the last): the node refuses newer ones
+        version = ["--px4-version", "1.13"] if "actuator" in node_args else []
         bridge_cmd = ["--instance", str(instance), "--no-gcs", "--config", profile_path, "--scenario",
-                      bridge_scenario_path, "--status-json", str(status_path), *clock, *bridge_args]
+                      bridge_scenario_path, "--status-json", str(status_path), *clock, *version, *bridge_args]
         log_dir, modules_file = tmp / "logs", tmp / "modules.json"
         env = dict(os.environ, RASMC_TEST_BUG=bug, RASMC_TEST_MODULES=str(modules_file), PYTHONUNBUFFERED="1")
         node_cmd = [sys.executable, "-c", NODE_WRAPPER, "fly", "--connect",

@@ -83,7 +83,7 @@ def start_px4(c: LockstepClient) -> tuple[Tick, float]:
     return tick, hover
 
 
-@pytest.mark.parametrize(("autopilot", "instance"), [("ardupilot", 61), ("px4", 62)])
+@pytest.mark.parametrize(("autopilot", "instance"), [("ardupilot", 138), ("px4", 139)])
 def test_attitude_steps_match_the_real_autopilot(autopilot: str, instance: int) -> None:
     real = trace(autopilot)
     args = ["--instance", str(instance), "--lockstep", "--lockstep-timeout", "5", "--no-gcs", "--plant", "f450",
@@ -113,7 +113,7 @@ def test_attitude_steps_match_the_real_autopilot(autopilot: str, instance: int) 
 def test_ardupilot_shaping_and_boost_follow_their_parameters() -> None:
     """ATC_INPUT_TC sets the response (0.05 s: a much shorter rise; the lag is then mostly the acceleration
     limit's); ATC_ANGLE_BOOST keeps a tilted hover throttle level."""
-    instance = 63
+    instance = 193
     args = ["--instance", str(instance), "--lockstep", "--lockstep-timeout", "5", "--no-gcs", "--plant", "f450",
             "--autopilot", "ardupilot"]
     with BridgeProcess(args):

@@ -7,7 +7,7 @@ where and how the vehicle was pointing, bring it to rest and hand back; or stop 
 pilot takes over. The evidence is what went on the wire (the node's .tlog), the modes the vehicle
 showed and who asked for them (the bridge's events), and the node's flight log.
 
-Instances 30-39 (see test_sitl_e2e.py for the port layout).
+Instances 127-135, clear of the other suites (instance N shares a port with N +- 40).
 """
 
 from __future__ import annotations
@@ -98,7 +98,7 @@ def events(log, name: str) -> list[dict]:
     return [e for e in log.events if e.get("event") == name]
 
 
-@pytest.mark.parametrize(("autopilot", "instance"), [("px4", 30), ("ardupilot", 31)])
+@pytest.mark.parametrize(("autopilot", "instance"), [("px4", 127), ("ardupilot", 128)])
 def test_field_mode_waits_takes_over_flies_relative_and_hands_back(tmp_path: Path, autopilot: str,
                                                                     instance: int) -> None:
     node_mode, hold = modes.offboard_mode(autopilot), modes.hold_mode(autopilot)
@@ -132,7 +132,7 @@ def test_field_mode_waits_takes_over_flies_relative_and_hands_back(tmp_path: Pat
     assert bridge["vehicle"]["armed"] and not bridge["vehicle"]["crashed"]
 
 
-@pytest.mark.parametrize(("autopilot", "instance"), [("px4", 32), ("ardupilot", 33)])
+@pytest.mark.parametrize(("autopilot", "instance"), [("px4", 129), ("ardupilot", 130)])
 def test_pilot_override_stops_the_stream_and_the_node_lets_go(tmp_path: Path, autopilot: str, instance: int) -> None:
     node_mode = modes.offboard_mode(autopilot)
     takeback = "POSCTL" if autopilot == "px4" else "LOITER"
@@ -157,7 +157,7 @@ def test_pilot_override_stops_the_stream_and_the_node_lets_go(tmp_path: Path, au
     assert bridge["vehicle"]["offboard_requests_after_override"] == 0
 
 
-@pytest.mark.parametrize(("autopilot", "instance"), [("px4", 34), ("ardupilot", 35)])
+@pytest.mark.parametrize(("autopilot", "instance"), [("px4", 131), ("ardupilot", 132)])
 def test_sigterm_while_waiting_leaves_the_pilots_mode_alone(tmp_path: Path, autopilot: str, instance: int) -> None:
     with bench(tmp_path, instance, autopilot) as (pilot, _):
         node = start_node(tmp_path, instance, autopilot)
@@ -173,7 +173,7 @@ def test_sigterm_while_waiting_leaves_the_pilots_mode_alone(tmp_path: Path, auto
     assert events(log, "handed_back") == [] and events(log, "control_start") == []
 
 
-@pytest.mark.parametrize(("autopilot", "instance"), [("px4", 36), ("ardupilot", 37)])
+@pytest.mark.parametrize(("autopilot", "instance"), [("px4", 133), ("ardupilot", 134)])
 def test_sigterm_in_control_hands_back_to_hold(tmp_path: Path, autopilot: str, instance: int) -> None:
     hold = modes.hold_mode(autopilot)
     with bench(tmp_path, instance, autopilot) as (pilot, _):
@@ -192,8 +192,8 @@ def test_sigterm_in_control_hands_back_to_hold(tmp_path: Path, autopilot: str, i
 
 def test_px4_in_offboard_while_disarmed_is_no_takeover_and_no_override(tmp_path: Path) -> None:
     """After a flight PX4 sits in OFFBOARD, disarmed; the next arming passes through AUTO.TAKEOFF."""
-    with bench(tmp_path, 38, "px4") as (pilot, _):
-        node = start_node(tmp_path, 38, "px4")
+    with bench(tmp_path, 135, "px4") as (pilot, _):
+        node = start_node(tmp_path, 135, "px4")
         pilot.until(lambda: pilot.position is not None, "telemetry")
         pilot.wait_sim(2.0)  # the node is waiting for the pilot, streaming proof of life
         pilot.select("OFFBOARD")  # accepted: the node's proof of life is fresh; the vehicle is disarmed

@@ -3,7 +3,7 @@
 Every shipped scenario flies at its intended height (the autopilot's own takeoff first), a mode
 counts only when the HEARTBEAT shows it, torque setpoints are refused where they would be ignored,
 the node announces itself, its hover estimate does not learn on the ground, and a flight ends at
-rest. Instances 1-8 and 14-19 (see test_sitl_e2e.py for the port layout).
+rest. Instances 180-192, clear of the other suites (instance N shares a port with N +- 40).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ def events(log, name: str) -> list[dict]:
     return [e for e in log.events if e.get("event") == name]
 
 
-@pytest.mark.parametrize(("scenario", "instance"), [(name, 1 + i) for i, name in enumerate(SCENARIOS)])
+@pytest.mark.parametrize(("scenario", "instance"), [(name, 180 + i) for i, name in enumerate(SCENARIOS)])
 def test_every_shipped_scenario_flies_at_its_intended_height(tmp_path: Path, scenario: str, instance: int) -> None:
     """The vehicle starts on the ground (z = 0); the trajectory is flown at the scenario's own heights."""
     scn = load_scenario(scenario)
@@ -52,7 +52,7 @@ def test_every_shipped_scenario_flies_at_its_intended_height(tmp_path: Path, sce
 
 def test_a_flight_ends_at_rest_before_the_hand_back(tmp_path: Path) -> None:
     """paper_helix ends at 3 m/s: the node brakes (no step in acceleration) and hands back at rest."""
-    result, code = run_sitl(SitlOptions(scenario="paper_helix", config="paper_tuned", instance=14, out_dir=tmp_path))
+    result, code = run_sitl(SitlOptions(scenario="paper_helix", config="paper_tuned", instance=187, out_dir=tmp_path))
     assert code == 0, result["outcome"]
     log = read_flight_log(result["logs"]["flight_log"])
     assert events(log, "stopping")[0]["speed_mps"] > 2.5
@@ -63,7 +63,7 @@ def test_a_flight_ends_at_rest_before_the_hand_back(tmp_path: Path) -> None:
 
 
 def test_hover_estimate_does_not_learn_on_the_ground(tmp_path: Path) -> None:
-    result, code = run_sitl(SitlOptions(scenario="paper_helix", config="paper_tuned", instance=15, out_dir=tmp_path))
+    result, code = run_sitl(SitlOptions(scenario="paper_helix", config="paper_tuned", instance=188, out_dir=tmp_path))
     assert code == 0
     log = read_flight_log(result["logs"]["flight_log"])
     seed = events(log, "hover_thrust_seed")[0]["value"]
@@ -81,7 +81,7 @@ def fly(tmp_path: Path, instance: int, *args: str) -> subprocess.CompletedProces
 
 
 @pytest.mark.parametrize(("autopilot", "bridge_args", "instance"),
-                         [("ardupilot", ["--param", "GUID_OPTIONS=8"], 16), ("px4", [], 17)])
+                         [("ardupilot", ["--param", "GUID_OPTIONS=8"], 189), ("px4", [], 190)])
 def test_torque_setpoints_are_refused_where_the_autopilot_ignores_them(tmp_path: Path, autopilot: str,
                                                                        bridge_args: list[str], instance: int) -> None:
     with BridgeProcess(["--instance", str(instance), "--no-gcs", "--autopilot", autopilot, *bridge_args]):
@@ -92,9 +92,9 @@ def test_torque_setpoints_are_refused_where_the_autopilot_ignores_them(tmp_path:
 
 def test_a_refused_offboard_is_an_error_not_a_flight(tmp_path: Path) -> None:
     """COM_OF_LOSS_T 0: no setpoint is ever fresh enough, PX4 answers ACCEPTED then TEMPORARILY_REJECTED."""
-    with BridgeProcess(["--instance", "18", "--no-gcs", "--lockstep", "--px4-version", "1.13",
+    with BridgeProcess(["--instance", "191", "--no-gcs", "--lockstep", "--px4-version", "1.13",
                         "--param", "COM_OF_LOSS_T=0", "--config", "config/paper_tuned.yaml"]):
-        done = fly(tmp_path, 18, "--setpoint", "actuator", "--auto")
+        done = fly(tmp_path, 191, "--setpoint", "actuator", "--auto")
     assert done.returncode == 1, done.stdout + done.stderr
     assert "mode OFFBOARD: not confirmed" in done.stderr and "TEMPORARILY_REJECTED" in done.stderr
     log = read_flight_log(next((tmp_path / "logs").glob("*.jsonl")))
@@ -103,7 +103,7 @@ def test_a_refused_offboard_is_an_error_not_a_flight(tmp_path: Path) -> None:
 
 
 def test_the_node_announces_itself_as_an_onboard_controller(tmp_path: Path) -> None:
-    result, _ = run_sitl(SitlOptions(scenario="hover", instance=19, out_dir=tmp_path))
+    result, _ = run_sitl(SitlOptions(scenario="hover", instance=192, out_dir=tmp_path))
     conn = mavutil.mavlink_connection(result["logs"]["tlog"], dialect="common")
     beats = []
     while (msg := conn.recv_match(type="HEARTBEAT")) is not None:

@@ -33,7 +33,7 @@ def test_rate_command_feeds_forward_the_commands_own_rate() -> None:
     assert rc.body_rates(state, AttitudeTarget(10.0, 1.99, 0.0, 0.0))[0] == pytest.approx(0.5, rel=1e-3)
 
 
-@pytest.mark.parametrize(("autopilot", "instance"), [("px4", 7), ("ardupilot", 8)])
+@pytest.mark.parametrize(("autopilot", "instance"), [("px4", 136), ("ardupilot", 137)])
 def test_rates_fly_hover_on_both_personalities(tmp_path: Path, autopilot: str, instance: int) -> None:
     result, code = run_sitl(SitlOptions(scenario="motor_loss_30", config="f450", setpoint="rates", autopilot=autopilot,
                                         instance=instance, out_dir=tmp_path))

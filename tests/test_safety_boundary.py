@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parent.parent
 FORBIDDEN = ("sim_bridge", "numba", "matplotlib", "scipy")
 # The laboratory: offline runs, campaigns, figures, benchmarks, SITL launching. Everything else is onboard.
 LABORATORY = {"bench", "campaign", "campaign_cli", "campaign_vector", "demo", "experiment", "figures", "offline",
-              "progress", "report", "results_doc", "sitl"}
+              "paper_figures", "progress", "report", "results_doc", "sitl"}
 
 PROBE = """
 import importlib, json, sys
