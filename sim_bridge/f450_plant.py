@@ -148,7 +148,7 @@ def _speed_commands(u: np.ndarray, inv: np.ndarray, lo: float, hi: float, ib: fl
         if math.isnan(alpha):
             alpha = 0.0
     for i in range(4):
-        f = share + d[i] + alpha * e[i]
+        f = min(max(share + d[i] + alpha * e[i], lo), hi)
         out[i] = math.sqrt(f * ib) if f > 0.0 else 0.0
 
 

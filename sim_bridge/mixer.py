@@ -84,8 +84,10 @@ class Mixer:
             else:
                 share = min(max(share, lo - low), hi - high)
             alpha = self._yaw_share(share, d, e) or 0.0
-        return (share + d[0] + alpha * e[0], share + d[1] + alpha * e[1], share + d[2] + alpha * e[2],
-                share + d[3] + alpha * e[3])
+        # Within the limits exactly: ALPHA_TOL's slack on alpha, times a large yaw column, could leave one a
+        # few nN outside.
+        return (min(max(share + d[0] + alpha * e[0], lo), hi), min(max(share + d[1] + alpha * e[1], lo), hi),
+                min(max(share + d[2] + alpha * e[2], lo), hi), min(max(share + d[3] + alpha * e[3], lo), hi))
 
     def _yaw_share(self, share: float, d: Quad, e: Quad) -> float | None:
         """The largest ``alpha`` in [0, 1] with every ``share + d_i + alpha e_i`` within the limits, or None."""
