@@ -90,7 +90,8 @@ def test_each_refusal_comes_with_its_reason_and_the_mission_is_empty() -> None:
         gcs = Gcs(14777)
         try:
             gcs.recv("HEARTBEAT")  # the bridge sends to the port we asked for
-            assert gcs.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == TEMPORARILY_REJECTED  # OFFBOARD, no stream
+            # OFFBOARD with no stream is refused (``command`` reads past PX4's first ACK, ACCEPTED, if it sends two)
+            assert gcs.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == TEMPORARILY_REJECTED
             assert "OFFBOARD is currently not available: no offboard setpoint stream" in gcs.text_matching("OFFBOARD")
             assert gcs.command(mavlink.MAV_CMD_DO_SET_SERVO, 1, 1500) == UNSUPPORTED
             assert gcs.text_matching("DO_SET_SERVO") == "Command DO_SET_SERVO (183) is not supported"
