@@ -2,7 +2,7 @@
 address, and PX4's takeoff and Return as PX4 runs them (navigator/takeoff.cpp, rtl.cpp, rtl_direct.cpp).
 
 Real pymavlink clients on 127.0.0.1 (a GCS like MAVProxy on the GCS link, the lockstep reference
-client on the API link). SITL instances 105-109: the other suites share 1-39, the bench 80-86.
+client on the API link). SITL instances 205-209, clear of the other suites (instance N shares a port with N +- 40).
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ class Gcs:
 
 
 def test_each_refusal_comes_with_its_reason_and_the_mission_is_empty() -> None:
-    with BridgeProcess(["--instance", "105", "--lockstep", "--gcs-port", "14777"]):
+    with BridgeProcess(["--instance", "205", "--lockstep", "--gcs-port", "14777"]):
         gcs = Gcs(14777)
         try:
             gcs.recv("HEARTBEAT")  # the bridge sends to the port we asked for
@@ -138,7 +138,7 @@ def _ping_answered(sock: socket.socket, port: int) -> bool:
 
 @pytest.mark.parametrize("bind", ["127.0.0.1", "0.0.0.0"])
 def test_other_hosts_are_answered_only_when_the_bind_address_says_so(bind: str) -> None:
-    instance = 106 if bind == "127.0.0.1" else 107
+    instance = 206 if bind == "127.0.0.1" else 207
     args = ["--instance", str(instance), "--lockstep", "--no-gcs"] + (["--bind", bind] if bind != "127.0.0.1" else [])
     with BridgeProcess(args) as bridge, socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as elsewhere:
         elsewhere.bind(("127.0.0.2", 0))  # another address than the bridge's own: a host elsewhere
@@ -171,8 +171,8 @@ def _climb_to(c: LockstepClient, tick: Tick, up_m: float, timeout_s: float = 20.
 
 
 def test_px4_takeoff_reads_param7_as_amsl_says_its_default_and_never_descends() -> None:
-    with BridgeProcess(["--instance", "108", "--lockstep", "--no-gcs"]):
-        c = LockstepClient(108)
+    with BridgeProcess(["--instance", "208", "--lockstep", "--no-gcs"]):
+        c = LockstepClient(208)
         try:
             assert c.attach(RATE_HZ) == ACCEPTED
             tick = c.next_tick()
@@ -191,8 +191,8 @@ def test_px4_takeoff_reads_param7_as_amsl_says_its_default_and_never_descends() 
 
 
 def test_px4_return_climbs_flies_home_and_lands_in_auto_rtl_then_disarms() -> None:
-    with BridgeProcess(["--instance", "109", "--lockstep", "--no-gcs"]):
-        c = LockstepClient(109)
+    with BridgeProcess(["--instance", "209", "--lockstep", "--no-gcs"]):
+        c = LockstepClient(209)
         try:
             tick = c.takeoff(RATE_HZ)
             away = lambda t: c.answer_position(t, 6.0, 0.0, -2.5)  # noqa: E731 - 6 m north

@@ -1,6 +1,6 @@
 """How `fly`, `sitl`, `report` and `check-config` end, as a script sees them: exit code and stderr.
 
-Every command is a real subprocess; the SITL ones fly the bridge on 127.0.0.1. Instances 100-104:
+Every command is a real subprocess; the SITL ones fly the bridge on 127.0.0.1. Instances 200-204:
 the other suites share 1-39 (and N and N+40 share a port), the bench takes 80-86.
 """
 
@@ -139,7 +139,7 @@ def test_sitl_after_a_failsafe_exits_3(tmp_path: Path) -> None:
     scenario = _scenario(tmp_path, "name: away\nplant: paper\nduration_s: 10\ninitial: {position_m: [0, 0, 0]}\n"
                                    "trajectory:\n  kind: step\n  center_m: [0, 0, 2]\n  step_m: [30, 0, 0]\n"
                                    "  step_time_s: 3\n")
-    result, data = _sitl(tmp_path, 100, "--scenario", scenario, "--config", "paper_tuned")
+    result, data = _sitl(tmp_path, 200, "--scenario", scenario, "--config", "paper_tuned")
     assert result.returncode == exit_codes.FAILSAFE, result.stderr
     assert data["outcome"]["reason"] == "failsafe" and not data["vehicle_final"]["crashed"]
     assert "exit 3" in result.stdout
@@ -149,7 +149,7 @@ def test_sitl_after_a_crash_exits_5_whatever_the_node_thought(tmp_path: Path) ->
     scenario = _scenario(tmp_path, "name: crash\nplant: f450\nduration_s: 8\ninitial: {position_m: [0, 0, 0]}\n"
                                    "trajectory: {kind: hover, center_m: [0, 0, 2]}\n"
                                    "motor_faults: [{start_s: 4.0, motor: 1, kind: loss, effectiveness: 0.0}]\n")
-    result, data = _sitl(tmp_path, 101, "--scenario", scenario)
+    result, data = _sitl(tmp_path, 201, "--scenario", scenario)
     assert result.returncode == exit_codes.CRASHED, result.stderr
     assert data["vehicle_final"]["crashed"]
     assert any("crash" in e for e in data["bridge"]["events"])
@@ -158,7 +158,7 @@ def test_sitl_after_a_crash_exits_5_whatever_the_node_thought(tmp_path: Path) ->
 def test_sitl_interrupted_hands_back_and_exits_130(tmp_path: Path) -> None:
     out = tmp_path / "result.json"
     proc = subprocess.Popen([*CLI, "sitl", "-q", "--scenario", "paper_helix", "--config", "paper_tuned",
-                             "--instance", "102", "--out", str(tmp_path / "out"), "--json", str(out)],
+                             "--instance", "202", "--out", str(tmp_path / "out"), "--json", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 60.0
