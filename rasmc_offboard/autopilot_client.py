@@ -175,7 +175,7 @@ class AutopilotClient:
         result = self.status.last_ack.get(command)
         return "none" if result is None else MAV_RESULT_NAMES.get(result, str(result))
 
-    async def set_mode_confirmed(self, name: str, timeout_s: float = 3.0, retry_s: float = 1.0) -> bool:
+    async def set_mode_confirmed(self, name: str, timeout_s: float = 3.0, retry_s: float = CMD_TIMEOUT_S) -> bool:
         """Ask for ``name`` (again every ``retry_s``) until the HEARTBEAT shows it; False on timeout."""
         loop = asyncio.get_running_loop()
         deadline = loop.time() + timeout_s

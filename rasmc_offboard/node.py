@@ -675,7 +675,7 @@ class OffboardNode:
             names = ("MPC_THR_HOVER", "MC_ROLL_P", "MC_PITCH_P", "COM_OF_LOSS_T")
         else:
             names = ("MOT_THST_HOVER", "ATC_ANGLE_BOOST", "ATC_INPUT_TC", "GUID_OPTIONS", "GUID_TIMEOUT")
-        values = {name: await read(name) for name in names}
+        values = dict(zip(names, await asyncio.gather(*(read(name) for name in names)), strict=True))
         hover_name = names[0]
         hover = values[hover_name]
         if hover is not None and 0.05 < hover < 0.95:

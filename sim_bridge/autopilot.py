@@ -146,7 +146,11 @@ class Autopilot:
         gains = profile.controllers.pid
         self.inner_hz = inner_hz
         self.inner = PidAttitude(gains, profile.vehicle.inertia_kgm2, profile.limits.torque_max_nm, inner_hz)
-        self.shaping = Px4Response(inner_hz) if personality.is_px4 else ArduPilotShaping(inner_hz)
+        # ArduCopter's input shaping is the autopilot's, on any airframe. PX4's lag was fitted to SIH's
+        # 1 kg quad and stands in for its airframe: it belongs to the F450-class plant, not the paper's model.
+        self.shaping: Px4Response | ArduPilotShaping | None = (
+            ArduPilotShaping(inner_hz) if not personality.is_px4 else
+            Px4Response(inner_hz) if plant_kind == "f450" else None)
         self.position_hz = min(profile.loops.position_hz, inner_hz)
         self.position = PidPosition(gains, gravity, self._thrust_limits(), self.position_hz)
         self.torque_max = profile.limits.torque_max_nm
@@ -507,6 +511,8 @@ class Autopilot:
 
     def _fly_shaped(self, t: float, st: VehicleState, target: AttitudeTarget) -> ControlInput:
         """A companion's attitude target through the autopilot's own response to it (``attitude_shaping``)."""
+        if self.shaping is None:
+            return self._fly_attitude(t, st, target)
         if isinstance(self.shaping, Px4Response):
             tq = self.shaping.torques(t, st, target, self.inner)
         else:

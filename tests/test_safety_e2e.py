@@ -17,7 +17,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 from safety_harness import all_finite, setpoint_values
 
-from rasmc_offboard import frames, modes
+from rasmc_offboard import exit_codes, frames, modes
 from rasmc_offboard.experiment import prepare, simulate
 
 PX4_HOLD = modes.do_set_mode_params("px4", "AUTO.LOITER")
@@ -44,7 +44,7 @@ def profile(safety_yaml: str = "", node_yaml: str = "") -> str:
 
 def assert_handed_back_by_the_node(flight, mode_params: tuple[float, ...], mode: str) -> None:
     """The vehicle ended in ``mode`` because the node asked for it, and the node's stream had stopped."""
-    assert flight.code == 0, flight.output[-2000:]
+    assert flight.code == exit_codes.FAILSAFE, flight.output[-2000:]
     assert flight.vehicle["mode"] == mode and not flight.vehicle["crashed"]
     assert flight.bridge_events(f"mode {mode} (commanded)"), flight.status["events"]
     assert flight.vehicle["failsafes"] == 0, flight.status["events"]  # PX4's own offboard-loss never fired
@@ -62,9 +62,10 @@ def stamp_s(frame) -> float:
 
 
 def control_start_s(flight) -> float:
-    """When control began, in autopilot time: the first setpoint after the node asked for OFFBOARD."""
-    (offboard,) = [f for f in flight.commands(mavlink.MAV_CMD_DO_SET_MODE)
-                   if (f.msg.param1, f.msg.param2, f.msg.param3) == modes.do_set_mode_params("px4", "OFFBOARD")]
+    """When control began, in autopilot time: the first setpoint after the HEARTBEAT showed OFFBOARD
+    (a mode counts only when the HEARTBEAT shows it; the node's request is not enough)."""
+    offboard = next(f for f in flight.received("HEARTBEAT") if f.msg.get_srcComponent() == 1
+                    and f.msg.custom_mode == modes.PX4_MODES["OFFBOARD"])
     return stamp_s(next(f for f in flight.setpoints() if f.n > offboard.n))
 
 
@@ -324,7 +325,10 @@ def test_a_lost_fault_injection_and_a_lost_clear_are_sent_again(node_flights, tm
     plan = tmp_path / "plan.yaml"
     plan.write_text("min_altitude_m: 1.0\nabort_error_m: 5.0\n"
                     "events: [{t_s: 3.0, kind: motor_off, motor: 1, end_s: 3.1}]\n")
+    # A motor off until the retried clear lands (0.6 s) is a hard knock: this test is about the retries, so
+    # the tracking guard is widened rather than the fault made milder.
     flight = node_flights.fly(113, hover(12.0), setup=enable_failure_injection, drop=lose_first,
+                              profile=profile("tracking_error_max_m: 5.0"),
                               node_args=("--setpoint", "actuator", "--fault-plan", str(plan),
                                          "--allow-fault-injection"))
     assert flight.code == 0, flight.output[-2000:]
