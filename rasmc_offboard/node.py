@@ -740,7 +740,9 @@ class OffboardNode:
             else:
                 self.log.event("handed_back", self._scenario_time(), mode=status.mode, armed=False)
             return
-        if status.on_ground:
+        taking_off = status.mode == "AUTO.TAKEOFF" or (self.mission is not None and not self.mission.finished
+                                                        and (self.mission.current or "").startswith("takeoff"))
+        if status.on_ground and not taking_off:  # a takeoff under way leaves the ground any moment: Hold it
             if self.opts.auto:
                 await self._disarm()
             else:

@@ -16,6 +16,7 @@ import json
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -207,3 +208,51 @@ def test_px4_in_offboard_while_disarmed_is_no_takeover_and_no_override(tmp_path:
     log = flight_log(tmp_path)
     assert events(log, "not_taking_control") and events(log, "pilot_override") == []
     assert events(log, "control_start") == [] and events(log, "finish")[0]["reason"] == "signal"
+
+
+def test_sigterm_during_the_auto_takeoff_hands_back_to_hold(tmp_path: Path) -> None:
+    """--auto: the node armed the vehicle, so a SIGTERM while the autopilot's takeoff climbs still hands back."""
+    with bench(tmp_path, 194, "px4") as (pilot, status):
+        node = subprocess.Popen(
+            [sys.executable, "-m", "rasmc_offboard.cli", "fly", "--connect", "udpin://127.0.0.1:14734", "--config",
+             "f450", "--scenario", str(scenario_file(tmp_path, "node", 0.0)), "--auto", "--log-dir",
+             str(tmp_path / "logs")], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        pilot.until(lambda: pilot.mode == "AUTO.TAKEOFF", "the node's takeoff")
+        node.send_signal(signal.SIGTERM)
+        out = finish(node)
+        assert node.returncode == 128 + signal.SIGTERM, out
+        pilot.until(lambda: pilot.mode == "AUTO.LOITER", "Hold after SIGTERM")
+        pilot.wait_sim(1.0)
+        assert pilot.armed  # held where the takeoff was (never disarmed mid-takeoff)
+    log = flight_log(tmp_path)
+    assert events(log, "finish")[0]["reason"] == "signal" and events(log, "control_start") == []
+    assert events(log, "handed_back")[0]["mode"] == "AUTO.LOITER"
+    bridge = json.loads(status.read_text())
+    assert any("mode AUTO.LOITER (commanded)" in e for e in bridge["events"]) and not bridge["vehicle"]["crashed"]
+
+
+def test_a_silent_link_while_waiting_changes_nothing_and_the_takeover_still_works(tmp_path: Path) -> None:
+    """The bridge stops (SIGSTOP) for 2 s while the node waits for the pilot: no command, no failsafe; then
+    the pilot selects OFFBOARD and the node flies as usual."""
+    status = tmp_path / "status.json"
+    args = ["--instance", "195", "--lockstep", "--lockstep-timeout", "2", "--plant", "f450", "--scenario",
+            str(scenario_file(tmp_path, "vehicle", HEADING)), "--status-json", str(status)]
+    with BridgeProcess(args) as bridge:
+        pilot = Pilot(195, "px4")
+        try:
+            node = start_node(tmp_path, 195, "px4")
+            pilot.take_off_and_hold(TAKEOFF_M)
+            assert bridge.proc is not None
+            bridge.proc.send_signal(signal.SIGSTOP)
+            time.sleep(2.0)
+            bridge.proc.send_signal(signal.SIGCONT)
+            still_waiting = node.poll() is None
+            pilot.select("OFFBOARD")
+            pilot.until(lambda: pilot.mode == "AUTO.LOITER", "the node's hand-back")
+            out = finish(node)
+        finally:
+            pilot.close()
+    assert still_waiting and node.returncode == 0, out
+    log = flight_log(tmp_path)
+    assert events(log, "failsafe") == [] and events(log, "finish")[0]["reason"] == "done"
+    assert len(events(log, "handed_back")) == 1  # the node commanded one mode in the whole flight: the Hold
