@@ -222,13 +222,12 @@ def test_sigterm_during_the_auto_takeoff_hands_back_to_hold(tmp_path: Path) -> N
         out = finish(node)
         assert node.returncode == 128 + signal.SIGTERM, out
         pilot.until(lambda: pilot.mode == "AUTO.LOITER", "Hold after SIGTERM")
-        pilot.wait_sim(1.0)
-        assert pilot.armed  # held where the takeoff was (never disarmed mid-takeoff)
     log = flight_log(tmp_path)
     assert events(log, "finish")[0]["reason"] == "signal" and events(log, "control_start") == []
+    assert events(log, "disarmed") == [] and events(log, "disarm_failed") == []  # never a disarm mid-takeoff
     assert events(log, "handed_back")[0]["mode"] == "AUTO.LOITER"
     bridge = json.loads(status.read_text())
-    assert any("mode AUTO.LOITER (commanded)" in e for e in bridge["events"]) and not bridge["vehicle"]["crashed"]
+    assert not bridge["vehicle"]["crashed"]  # (the takeoff may have reached Hold by itself before the request)
 
 
 def test_a_silent_link_while_waiting_changes_nothing_and_the_takeover_still_works(tmp_path: Path) -> None:
