@@ -111,3 +111,18 @@ def test_the_node_announces_itself_as_an_onboard_controller(tmp_path: Path) -> N
             beats.append(msg)
     assert beats and all(b.type == 18 and b.autopilot == 8 for b in beats)  # ONBOARD_CONTROLLER, no autopilot
     assert len(beats) >= int(result["wall_s"]) - 3  # 1 Hz
+
+
+def test_hover_estimate_does_not_learn_while_held_on_the_ground(tmp_path: Path) -> None:
+    """In control but on the ground (the reference is below it): thrust under hover and no acceleration, which
+    an ungated estimator reads as a lower hover thrust (real ArduCopter: 0.37 to 0.315 after arming)."""
+    scenario = tmp_path / "pressed.yaml"
+    scenario.write_text("name: pressed\nplant: paper\nduration_s: 4.0\n"
+                        "trajectory: {kind: hover, center_m: [0.0, 0.0, -0.3]}\n"
+                        "phases:\n  - {name: all, start_s: 0.0, end_s: 4.0}\n")
+    result, _ = run_sitl(SitlOptions(scenario=str(scenario), config="paper_tuned", instance=196, out_dir=tmp_path))
+    log = read_flight_log(result["logs"]["flight_log"])
+    seed = events(log, "hover_thrust_seed")[0]["value"]
+    assert log.steps and all(abs(r["state"][2]) < 0.01 for r in log.steps)  # it never left the ground
+    assert min(r["thrust_norm"] for r in log.steps) < 0.9 * seed  # pressing down: the estimator had its chance
+    assert all(r["hover_thrust"] == seed for r in log.steps)
