@@ -7,11 +7,13 @@ before --auto control, flies the scenario at its height, and hands back to a hol
 
 from __future__ import annotations
 
+import signal
 import time
 from pathlib import Path
 
 import pytest
 
+from rasmc_offboard import exit_codes
 from tests_real_sitl.conftest import Sitl
 from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, rms, scenario, tracking_errors
 from tests_real_sitl.pilot import Pilot
@@ -77,7 +79,7 @@ def test_pilot_override_stops_the_node(arducopter, tmp_path: Path) -> None:
         node.wait_event("pilot_override", 2.0)
         assert_still(pilot, 5.0, "in LOITER after the pilot took over")
         assert pilot.mode == "LOITER", pilot.modes_seen[-3:]
-        assert node.wait(20.0) == 0, node.summary
+        assert node.wait(20.0) == exit_codes.OVERRIDE, node.summary
     finally:
         node.stop()
 
@@ -102,7 +104,7 @@ def test_telemetry_loss_hands_back_to_a_hold(arducopter, tmp_path: Path) -> None
         relay.close()
 
 
-def test_sigterm_hands_back_and_exits_0(arducopter, tmp_path: Path) -> None:
+def test_sigterm_hands_back_and_exits_cleanly(arducopter, tmp_path: Path) -> None:
     sitl, pilot = arducopter
     node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
     try:
@@ -111,7 +113,7 @@ def test_sigterm_hands_back_and_exits_0(arducopter, tmp_path: Path) -> None:
         node.wait_event("control_start", 5.0)
         time.sleep(5.0)
         node.terminate()
-        assert node.wait(10.0) == 0, node.summary
+        assert node.wait(10.0) == 128 + signal.SIGTERM, node.summary  # the documented clean stop
         assert_handed_back_holding(pilot, node)
     finally:
         node.stop()

@@ -8,11 +8,13 @@ to Hold, and never leaves a vehicle that refuses to arm.
 
 from __future__ import annotations
 
+import signal
 import time
 from pathlib import Path
 
 import pytest
 
+from rasmc_offboard import exit_codes
 from tests_real_sitl.conftest import Sitl
 from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, rms, scenario, tracking_errors
 from tests_real_sitl.pilot import Pilot
@@ -85,7 +87,7 @@ def test_pilot_override_stops_the_node(px4, tmp_path: Path) -> None:
         time.sleep(2.0)
         assert_still(pilot, 5.0, "in Hold after the pilot took over")
         assert pilot.mode == "AUTO.LOITER", pilot.modes_seen[-3:]
-        assert node.wait(20.0) == 0, node.summary
+        assert node.wait(20.0) == exit_codes.OVERRIDE, node.summary
     finally:
         node.stop()
 
@@ -108,14 +110,14 @@ def test_telemetry_loss_hands_back_to_hold(px4, tmp_path: Path) -> None:
         relay.close()
 
 
-def test_sigterm_hands_back_and_exits_0(px4, tmp_path: Path) -> None:
+def test_sigterm_hands_back_and_exits_cleanly(px4, tmp_path: Path) -> None:
     sitl, pilot = px4
     node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
     try:
         enter_offboard(pilot, node)
         time.sleep(5.0)
         node.terminate()
-        assert node.wait(10.0) == 0, node.summary
+        assert node.wait(10.0) == 128 + signal.SIGTERM, node.summary  # the documented clean stop
         assert_handed_back_holding(pilot, node)
     finally:
         node.stop()
