@@ -136,12 +136,13 @@ def auto_mission(client: AutopilotClient, autopilot: str, start_height_m: float,
     seen: set[str] = set()
 
     def px4_takeoff_done() -> bool:
-        """PX4 says so (AUTO.TAKEOFF, then Hold) and the climb has settled near the height. Its local height
-        drifts while it sits on the ground (about 1 m in 30 s on SIH), so the height check is loose."""
+        """PX4 says so (AUTO.TAKEOFF, then Hold), near the height. Its local height drifts on the ground (about
+        1 m in 30 s on SIH) and its Hold wanders (0.6 m, with +-0.3 m/s), so height is checked loosely and the
+        climb rate not at all: the step's settle time lets an overshoot pass."""
         seen.add(client.status.mode)
-        h, vz = height_above_ground(), climb_rate()
+        h = height_above_ground()
         return "AUTO.TAKEOFF" in seen and client.status.mode == modes.hold_mode("px4") and h is not None \
-            and vz is not None and abs(h - start_height_m) <= PX4_TAKEOFF_TOLERANCE_M and abs(vz) <= TAKEOFF_SETTLED_MPS
+            and abs(h - start_height_m) <= PX4_TAKEOFF_TOLERANCE_M
 
     takeoff_step = Step(f"takeoff to {start_height_m:g} m", send_takeoff,
                         at_height if autopilot != "px4" else px4_takeoff_done,
