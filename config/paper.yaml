@@ -143,7 +143,7 @@ controllers:
       rate_d_cutoff_hz: 30.0             # IMU_DGYRO_CUTOFF
 
 # The paper's fault (2 sin(3 pi t) N m on every axis from 10 s) forces a 1.5 Hz attitude swing of
-# +-0.2-0.5 rad by design, and it goes on after the trajectory while the node brakes to rest: the
+# +-0.2-0.6 rad by design (ADRC: 1.2 rad peak to peak), and it goes on after the trajectory while the node brakes to rest: the
 # oscillation guard is set to catch only a divergence here, not the scenario's own forcing.
 safety:
-  oscillation_max_rad: 1.2
+  oscillation_max_rad: 2.0

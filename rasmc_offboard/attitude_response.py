@@ -42,18 +42,18 @@ def fit(t: np.ndarray, commanded: np.ndarray, measured: np.ndarray) -> AttitudeR
     dt = float(np.median(np.diff(t)))
     if not dt > 0.0:
         return None
-    delays = range(round(MAX_DELAY_S / dt) + 1)
+    # Every candidate lag at once (one row each), so the fit costs a few milliseconds of the control loop.
+    alphas = (dt / (LAG_GRID_S + dt))[:, None]
+    y = np.empty((len(LAG_GRID_S), *commanded.shape))
+    y[:, 0] = measured[0]
+    for k in range(1, len(commanded)):
+        y[:, k] = y[:, k - 1] + alphas * (commanded[k - 1] - y[:, k - 1])
     best: tuple[float, float, int] | None = None
-    for lag in LAG_GRID_S:
-        a = dt / (lag + dt)
-        y = np.empty_like(commanded)
-        y[0] = measured[0]
-        for k in range(1, len(commanded)):
-            y[k] = y[k - 1] + a * (commanded[k - 1] - y[k - 1])
-        for d in delays:
-            shifted = np.concatenate([np.repeat(y[:1], d, axis=0), y[:len(y) - d]])
-            err = float(np.sqrt(np.mean((shifted - measured) ** 2)))
-            if best is None or err < best[0]:
-                best = (err, float(lag), d)
+    for d in range(round(MAX_DELAY_S / dt) + 1):
+        shifted = np.concatenate([np.repeat(y[:, :1], d, axis=1), y[:, :len(t) - d]], axis=1)
+        errors = np.sqrt(np.mean((shifted - measured) ** 2, axis=(1, 2)))
+        i = int(np.argmin(errors))
+        if best is None or errors[i] < best[0]:
+            best = (float(errors[i]), float(LAG_GRID_S[i]), d)
     assert best is not None
     return AttitudeResponse(best[1], best[2] * dt, best[0], "fitted")
