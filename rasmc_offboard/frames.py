@@ -32,6 +32,13 @@ def wrap_pi(angle: float) -> float:
     return (angle + math.pi) % _TWO_PI - math.pi
 
 
+def euler_to_body_rates(phi: float, theta: float, dphi: float, dtheta: float, dpsi: float) -> Vec3:
+    """ZYX Euler-angle rates to body rates (p, q, r) at roll ``phi`` and pitch ``theta`` (any one frame pair)."""
+    sph, cph = math.sin(phi), math.cos(phi)
+    sth, cth = math.sin(theta), math.cos(theta)
+    return dphi - sth * dpsi, cph * dtheta + sph * cth * dpsi, -sph * dtheta + cph * cth * dpsi
+
+
 # --- vectors -----------------------------------------------------------------------------
 
 

@@ -443,7 +443,8 @@ class OffboardNode:
             self._safety_checks(tau, state, ref)
             if self.opts.setpoint == "attitude":
                 self._identify_attitude_response(tau, state)
-            self.rate_command.new_target(self.target_cmd)
+            if self.opts.setpoint == "rates":
+                self.rate_command.new_target(self.target_cmd)
         target = self.target_cmd
         torques = BodyTorques()
         if self.opts.setpoint == "actuator":
@@ -484,11 +485,10 @@ class OffboardNode:
 
     def _bring_to_rest(self, since_end_s: float, state: VehicleState) -> None:
         """After the trajectory: brake to rest before handing back (PX4's Hold brakes over metres)."""
+        speed = math.hypot(state.vx, state.vy, state.vz)
         if self.stop_from is None:
             self.stop_from = self.trajectory(self.opts.scenario.duration_s)
-            self.log.event("stopping", self._scenario_time(),
-                           speed_mps=math.hypot(state.vx, state.vy, state.vz))
-        speed = math.hypot(state.vx, state.vy, state.vz)
+            self.log.event("stopping", self._scenario_time(), speed_mps=speed)
         if self.finished.is_set():
             return
         if since_end_s >= STOP_MAX_S or (since_end_s >= STOP_MIN_S and speed < REST_SPEED_MPS):
@@ -690,9 +690,8 @@ class OffboardNode:
             if options is None or not int(options) & 8:
                 raise NodeRefusal("ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate unless GUID_OPTIONS "
                                   "bit 3 (value 8) is set; set GUID_OPTIONS to include 8 (then reboot)")
-            self.angle_boost = bool(values["ATC_ANGLE_BOOST"])  # absent means its default: on
-            if values["ATC_ANGLE_BOOST"] is None:
-                self.angle_boost = True
+            boost = values["ATC_ANGLE_BOOST"]
+            self.angle_boost = boost is None or bool(boost)  # absent means its default: on
             attitude_tc = values["ATC_INPUT_TC"]
         self.log.event("autopilot_params", None, angle_boost_compensated=self.angle_boost,
                        attitude_time_constant_s=attitude_tc, **values)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from rasmc_offboard.frames import wrap_pi
+from rasmc_offboard.frames import euler_to_body_rates, wrap_pi
 from rasmc_offboard.types import AttitudeTarget, VehicleState
 
 Vec3 = tuple[float, float, float]
@@ -52,9 +52,5 @@ class RateCommand:
         dphi = self._rate[0] + kr * (target.roll - state.phi)
         dtheta = self._rate[1] + kp * (target.pitch - state.theta)
         dpsi = self._rate[2] + ky * wrap_pi(target.yaw - state.psi)
-        sphi, cphi = math.sin(state.phi), math.cos(state.phi)
-        stheta, ctheta = math.sin(state.theta), math.cos(state.theta)
-        p = dphi - stheta * dpsi
-        q = cphi * dtheta + sphi * ctheta * dpsi
-        r = -sphi * dtheta + cphi * ctheta * dpsi
-        return tuple(max(-m, min(m, v)) for v, m in zip((p, q, r), self.rate_max, strict=True))  # type: ignore[return-value]
+        rates = euler_to_body_rates(state.phi, state.theta, dphi, dtheta, dpsi)
+        return tuple(max(-m, min(m, v)) for v, m in zip(rates, self.rate_max, strict=True))  # type: ignore[return-value]

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 from rasmc_offboard.controllers.base import clamp, wrap_pi
 from rasmc_offboard.controllers.pid import PidAttitude
+from rasmc_offboard.frames import euler_to_body_rates
 from rasmc_offboard.types import AttitudeTarget, BodyTorques, VehicleState
 
 PX4_RESPONSE_LAG_S = 0.07  # fitted to PX4 SIH (docs/real-sitl.md): lag 0.20 / rise 0.26 s against 0.19 / 0.30 s
@@ -134,13 +135,6 @@ class Px4Response:
         self._roll += self.alpha * (target.roll - self._roll)
         self._pitch += self.alpha * (target.pitch - self._pitch)
         return inner.update(t, st, AttitudeTarget(target.thrust_n, self._roll, self._pitch, target.yaw))
-
-
-def euler_to_body_rates(phi: float, theta: float, dphi: float, dtheta: float, dpsi: float) -> tuple[float, float,
-                                                                                                      float]:
-    sph, cph = math.sin(phi), math.cos(phi)
-    sth, cth = math.sin(theta), math.cos(theta)
-    return dphi - sth * dpsi, cph * dtheta + sph * cth * dpsi, -sph * dtheta + cph * cth * dpsi
 
 
 def angle_boost(thrust: float, roll: float, pitch: float) -> float:

@@ -116,27 +116,23 @@ def sitl_params() -> dict[str, float]:
     return {}
 
 
-@pytest.fixture
-def arducopter(tmp_path: Path, sitl_params: dict[str, float]) -> Iterator[tuple[Sitl, Pilot]]:
-    sitl = start_arducopter(tmp_path, sitl_params)
+def _flying(sitl: Sitl, autopilot: str) -> Iterator[tuple[Sitl, Pilot]]:
+    """A started SITL and a pilot on it, both stopped afterwards whatever the test did."""
     try:
-        pilot = Pilot(sitl.pilot_url, "ardupilot")
+        pilot = Pilot(sitl.pilot_url, autopilot)
         try:
             yield sitl, pilot
         finally:
             pilot.close()
     finally:
         sitl.stop()
+
+
+@pytest.fixture
+def arducopter(tmp_path: Path, sitl_params: dict[str, float]) -> Iterator[tuple[Sitl, Pilot]]:
+    yield from _flying(start_arducopter(tmp_path, sitl_params), "ardupilot")
 
 
 @pytest.fixture
 def px4(tmp_path: Path, sitl_params: dict[str, float]) -> Iterator[tuple[Sitl, Pilot]]:
-    sitl = start_px4(tmp_path, sitl_params)
-    try:
-        pilot = Pilot(sitl.pilot_url, "px4")
-        try:
-            yield sitl, pilot
-        finally:
-            pilot.close()
-    finally:
-        sitl.stop()
+    yield from _flying(start_px4(tmp_path, sitl_params), "px4")
