@@ -17,14 +17,14 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 demo: $(STAMP)
-	$(BIN)/python -m rasmc_offboard.demo
+	$(BIN)/python -m rasmc_offboard.lab.demo
 
 bench: $(STAMP)
 	$(BIN)/rasmc-offboard bench --json out/bench.json
 
 .PHONY: results
 results: $(STAMP)
-	$(BIN)/python -m rasmc_offboard.results_doc
+	$(BIN)/python -m rasmc_offboard.lab.results_doc
 
 # Opt-in, not part of `make test` or .ci/run: the node against real ArduCopter and PX4 SITL, in real
 # time (about 20 min). ARDUPILOT_DIR and PX4_DIR name the built trees; a missing one skips its tests

@@ -13,7 +13,7 @@ vehicle:
   inertia_kgm2: [0.015, 0.015, 0.027]     # f450-params: Ixx, Iyy 0.013-0.029 (AirSim derived 0.0135/0.0153); Izz 1.8 x Ixx
   drag_translational_ns_m: [0.25, 0.25, 0.25]   # f450-params: linear 0.2-0.3 N s/m whole vehicle (Gazebo rotorDragCoefficient)
   drag_rotational_nms_rad: [0.01, 0.01, 0.012]  # as plant.f450.drag_rotational_nms_rad (see there)
-  # Normalised thrust here is linear in thrust (rasmc_offboard.frames): hover / full thrust =
+  # Normalised thrust here is linear in thrust (rasmc_offboard.core.frames): hover / full thrust =
   # 14.72 N / 39.7 N (plant below). Not PX4's throttle, which is not linear in thrust (0.46-0.58, f450-params).
   hover_thrust_normalised: 0.37
   # Quad-X geometry for ftrasmc's motor-fault estimate: as plant.f450 (arm; torque/thrust = 1.87e-7 / 1.1e-5).
@@ -145,7 +145,7 @@ controllers:
     attitude_r: 1.0
   pid:
     # PX4 multicopter defaults, untuned: the rate gains' A = (200, 200, 20) rad/s^2 per unit of
-    # normalised torque is PX4's F450 reference airframe (rasmc_offboard/controllers/pid.py).
+    # normalised torque is PX4's F450 reference airframe (rasmc_offboard/core/controllers/pid.py).
     position:
       position_p: [0.95, 0.95, 1.0]      # MPC_XY_P, MPC_Z_P
       velocity_p: [1.8, 1.8, 4.0]        # MPC_XY_VEL_P_ACC, MPC_Z_VEL_P_ACC

@@ -122,7 +122,7 @@ controllers:
     # PX4 multicopter defaults (shared/docs/f450-params.md), untuned: what a user would otherwise fly.
     # Velocity gains are PX4's (already m/s^2 per m/s). Rate gains are PX4's normalised-torque gains
     # times A = (200, 200, 20) rad/s^2, the angular acceleration one unit of PX4's normalised torque
-    # gives on an F450 (rasmc_offboard/controllers/pid.py): this keeps the closed-loop rate dynamics
+    # gives on an F450 (rasmc_offboard/core/controllers/pid.py): this keeps the closed-loop rate dynamics
     # PX4's defaults have on an F450, whatever the inertia (the paper's 1.25 kg m^2 included).
     position:
       position_p: [0.95, 0.95, 1.0]      # MPC_XY_P, MPC_Z_P

@@ -16,8 +16,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rasmc_offboard import config, exit_codes
-from rasmc_offboard.controllers.factory import CONTROLLERS
+from rasmc_offboard.core import config
+from rasmc_offboard.core.controllers.factory import CONTROLLERS
+from rasmc_offboard.onboard import exit_codes
 
 EXIT_BAD_INPUT = exit_codes.REFUSED
 
@@ -48,8 +49,8 @@ def _clean(data: Any) -> Any:
 
 
 def cmd_sim(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.experiment import estimates_table, metrics_table, prepare, simulate
-    from rasmc_offboard.progress import progress_bar
+    from rasmc_offboard.core.progress import progress_bar
+    from rasmc_offboard.lab.experiment import estimates_table, metrics_table, prepare, simulate
 
     exp = prepare(args.scenario, args.plant, args.config)
     result, record = simulate(exp, args.controller, progress_bar(f"{args.controller} {exp.scenario.name}"))
@@ -59,7 +60,7 @@ def cmd_sim(args: argparse.Namespace, argv: Sequence[str]) -> int:
         print(estimates_table(result))
     _write_json(args.json, _clean(result))
     if args.out:
-        from rasmc_offboard.figures import write_figures
+        from rasmc_offboard.lab.figures import write_figures
 
         for path in write_figures([record], args.out, _command_line(argv)):
             print(f"figure: {path}")
@@ -67,8 +68,8 @@ def cmd_sim(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.experiment import metrics_table, prepare, simulate
-    from rasmc_offboard.progress import progress_bar
+    from rasmc_offboard.core.progress import progress_bar
+    from rasmc_offboard.lab.experiment import metrics_table, prepare, simulate
 
     exp = prepare(args.scenario, args.plant, args.config)
     runs, records = [], []
@@ -80,7 +81,7 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     print(table)
     _write_json(args.json, _clean({"runs": runs}))
     if args.out:
-        from rasmc_offboard.figures import write_figures
+        from rasmc_offboard.lab.figures import write_figures
 
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -92,8 +93,8 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def _config_path(name: str) -> Path:
     """A YAML path as given, else a shipped profile or scenario of that name (as ``--config``/``--scenario``)."""
-    from rasmc_offboard.profile import resolve_profile_path
-    from rasmc_offboard.scenario import resolve_scenario_path
+    from rasmc_offboard.core.profile import resolve_profile_path
+    from rasmc_offboard.core.scenario import resolve_scenario_path
 
     given = Path(name)
     if given.exists() or given.suffix in (".yaml", ".yml") or "/" in name:
@@ -106,8 +107,8 @@ def _config_path(name: str) -> Path:
 
 
 def cmd_paper_figures(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.experiment import prepare
-    from rasmc_offboard.paper_figures import paper_figures
+    from rasmc_offboard.lab.experiment import prepare
+    from rasmc_offboard.lab.paper_figures import paper_figures
 
     exp = prepare(args.scenario, args.plant, args.config)
     for path in paper_figures(exp.scenario, exp.profile, args.controllers, exp.plant, args.out, _command_line(argv)):
@@ -116,8 +117,8 @@ def cmd_paper_figures(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_check_config(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.profile import Profile, profile_data
-    from rasmc_offboard.scenario import Scenario
+    from rasmc_offboard.core.profile import Profile, profile_data
+    from rasmc_offboard.core.scenario import Scenario
 
     path = _config_path(args.file)
     data = config.read_yaml(path)
@@ -125,7 +126,7 @@ def cmd_check_config(args: argparse.Namespace, argv: Sequence[str]) -> int:
         config.build(Scenario, data, str(path))
         kind = "scenario"
     elif isinstance(data, dict) and "events" in data:
-        from rasmc_offboard.fault_plan import FaultPlan
+        from rasmc_offboard.onboard.fault_plan import FaultPlan
 
         config.build(FaultPlan, data, str(path))
         kind = "fault plan"
@@ -137,14 +138,14 @@ def cmd_check_config(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_fly(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.fly import run_fly
-    from rasmc_offboard.node import FlyOptions
-    from rasmc_offboard.profile import load_profile
-    from rasmc_offboard.scenario import load_scenario
+    from rasmc_offboard.core.profile import load_profile
+    from rasmc_offboard.core.scenario import load_scenario
+    from rasmc_offboard.onboard.fly import run_fly
+    from rasmc_offboard.onboard.node import FlyOptions
 
     plan = None
     if args.fault_plan:
-        from rasmc_offboard.fault_plan import load_fault_plan
+        from rasmc_offboard.onboard.fault_plan import load_fault_plan
 
         if not args.allow_fault_injection:
             print("rasmc-offboard fly: --fault-plan is refused without --allow-fault-injection", file=sys.stderr)
@@ -161,8 +162,8 @@ def cmd_fly(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.experiment import metrics_table
-    from rasmc_offboard.sitl import SitlError, SitlOptions, run_sitl
+    from rasmc_offboard.lab.experiment import metrics_table
+    from rasmc_offboard.lab.sitl import SitlError, SitlOptions, run_sitl
 
     opts = SitlOptions(scenario=args.scenario, controller=args.controller, plant=args.plant, config=args.config,
                        instance=args.instance, realtime=args.realtime,
@@ -182,8 +183,8 @@ def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
           f"landed={final['landed']} crashed={final['crashed']}; exit {code}")
     _write_json(args.json, _clean(result))
     if args.out and result.get("phases"):
-        from rasmc_offboard.figures import write_figures
-        from rasmc_offboard.report import build_report
+        from rasmc_offboard.lab.figures import write_figures
+        from rasmc_offboard.lab.report import build_report
 
         _, record, _ = build_report(result["logs"]["flight_log"])
         write_figures([record], args.out, _command_line(argv))
@@ -191,9 +192,9 @@ def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.experiment import metrics_table
-    from rasmc_offboard.flight_log import FlightLogError
-    from rasmc_offboard.report import build_report
+    from rasmc_offboard.lab.experiment import metrics_table
+    from rasmc_offboard.lab.report import build_report
+    from rasmc_offboard.onboard.flight_log import FlightLogError
 
     try:
         result, record, log = build_report(args.log)
@@ -208,14 +209,14 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
     for event in result["events"]:
         print(f"event t={event.get('t')}: {event.get('event')} "
               + " ".join(f"{k}={v}" for k, v in event.items() if k not in ("t", "event")))
-    from rasmc_offboard.fault_estimate_report import motor_fault_lines
+    from rasmc_offboard.lab.fault_estimate_report import motor_fault_lines
 
     for line in motor_fault_lines(result["motor_faults"]):
         print(line)
     out = Path(args.out)
     _write_json(str(out / "report.json"), _clean(result))
     if record.t:
-        from rasmc_offboard.figures import write_figures
+        from rasmc_offboard.lab.figures import write_figures
 
         for path in write_figures([record], out, _command_line(argv)):
             print(f"figure: {path}")
@@ -223,7 +224,7 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.campaign_cli import campaign_command
+    from rasmc_offboard.lab.campaign_cli import campaign_command
 
     out = campaign_command(args, _command_line(argv))
     print(out.text)
@@ -232,10 +233,10 @@ def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.bench import run_benchmarks
+    from rasmc_offboard.lab.bench import run_benchmarks
 
     skip = tuple(name.strip() for name in (args.skip or "").split(",") if name.strip())
-    from rasmc_offboard.bench import goals_table
+    from rasmc_offboard.lab.bench import goals_table
 
     results = run_benchmarks(quick=args.quick, skip=skip, log=lambda line: print(line, file=sys.stderr, flush=True),
                              instance_base=args.instance_base)

@@ -21,9 +21,9 @@ import time
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard import frames, modes
-from rasmc_offboard.scenario import load_scenario
-from rasmc_offboard.trajectories import make_trajectory
+from rasmc_offboard.core import frames, modes
+from rasmc_offboard.core.scenario import load_scenario
+from rasmc_offboard.core.trajectories import make_trajectory
 
 RATE_HZ = 50.0
 SETTLE_S = 5.0

@@ -28,10 +28,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from rasmc_offboard.controllers.base import clamp, wrap_pi
-from rasmc_offboard.controllers.pid import PidAttitude
-from rasmc_offboard.frames import euler_to_body_rates
-from rasmc_offboard.types import AttitudeTarget, BodyTorques, VehicleState
+from rasmc_offboard.core.controllers.base import clamp, wrap_pi
+from rasmc_offboard.core.controllers.pid import PidAttitude
+from rasmc_offboard.core.frames import euler_to_body_rates
+from rasmc_offboard.core.types import AttitudeTarget, BodyTorques, VehicleState
 
 PX4_RESPONSE_LAG_S = 0.07  # fitted to PX4 SIH (docs/real-sitl.md): lag 0.20 / rise 0.26 s against 0.19 / 0.30 s
 RESTART_TICKS = 2.5  # a pause longer than this many inner-loop periods restarts the shaping from the vehicle

@@ -1,7 +1,7 @@
 """The simulated autopilot: modes, arming, offboard rules, failsafes, ground, inner loop.
 
 Everything here is in the paper frame (ENU, FLU, z up) and in simulated time; the MAVLink
-side (``vehicle_link.py``) converts at the boundary with ``rasmc_offboard.frames``. The
+side (``vehicle_link.py``) converts at the boundary with ``rasmc_offboard.core.frames``. The
 behaviour follows PX4 (or ArduPilot Copter with that personality) where a client can see it:
 
 - Arming: refused (TEMPORARILY_REJECTED) after a crash, in flight-only modes, or in OFFBOARD
@@ -38,11 +38,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from rasmc_offboard.controllers.base import ThrustLimits, clamp, wrap_pi
-from rasmc_offboard.controllers.pid import PidAttitude, PidPosition
-from rasmc_offboard.profile import Profile
-from rasmc_offboard.scenario import Scenario
-from rasmc_offboard.types import AttitudeTarget, ControlInput, Reference, VehicleState
+from rasmc_offboard.core.controllers.base import ThrustLimits, clamp, wrap_pi
+from rasmc_offboard.core.controllers.pid import PidAttitude, PidPosition
+from rasmc_offboard.core.profile import Profile
+from rasmc_offboard.core.scenario import Scenario
+from rasmc_offboard.core.types import AttitudeTarget, ControlInput, Reference, VehicleState
 from sim_bridge.attitude_shaping import ArduPilotShaping, Px4Response, angle_boost
 from sim_bridge.home import HOME_ALT_M
 from sim_bridge.mixer import Mixer

@@ -19,9 +19,9 @@ import time
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard import frames
-from rasmc_offboard.scenario import load_scenario
-from rasmc_offboard.trajectories import make_trajectory
+from rasmc_offboard.core import frames
+from rasmc_offboard.core.scenario import load_scenario
+from rasmc_offboard.core.trajectories import make_trajectory
 from sim_bridge.bridge import Bridge, BridgeOptions
 from sim_bridge.launcher import BridgeProcess
 from sim_bridge.lockstep_client import LockstepClient, Tick

@@ -21,9 +21,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from rasmc_offboard.config import InputError
-from rasmc_offboard.profile import load_profile
-from rasmc_offboard.scenario import Initial, Scenario, Trajectory, load_scenario
+from rasmc_offboard.core.config import InputError
+from rasmc_offboard.core.profile import load_profile
+from rasmc_offboard.core.scenario import Initial, Scenario, Trajectory, load_scenario
 from sim_bridge.autopilot import Autopilot
 from sim_bridge.endpoint import Endpoint
 from sim_bridge.handlers import Handlers

@@ -14,7 +14,7 @@ import signal
 import sys
 from pathlib import Path
 
-from rasmc_offboard.config import ConfigError, InputError
+from rasmc_offboard.core.config import ConfigError, InputError
 from sim_bridge.bridge import GCS_PORT, Bridge, BridgeOptions, api_ports, gcs_ports
 from sim_bridge.lockstep import DEFAULT_TIMEOUT_S
 from sim_bridge.status import status, summary_line, write_status

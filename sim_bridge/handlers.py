@@ -3,7 +3,7 @@
 Commands (COMMAND_LONG / COMMAND_INT) are answered with COMMAND_ACK to the sender; a command
 for another system gets FAILED, one for another component of ours is left to that component
 (none exists, so nobody answers, as on a real vehicle). Setpoints are converted from NED/FRD
-with ``rasmc_offboard.frames`` and checked: any non-finite field, a zero quaternion, an
+with ``rasmc_offboard.core.frames`` and checked: any non-finite field, a zero quaternion, an
 unsupported frame or type mask is counted and dropped, and is no proof of life.
 
 Every refusal is also explained in a STATUSTEXT (``refusals.py``), as PX4 and ArduPilot do for a
@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard import frames
-from rasmc_offboard.types import Reference
+from rasmc_offboard.core import frames
+from rasmc_offboard.core.types import Reference
 from sim_bridge import autopilot as ap_mod
 from sim_bridge import refusals
 from sim_bridge.autopilot import Autopilot, Setpoint

@@ -13,7 +13,7 @@ from __future__ import annotations
 import random
 from collections import deque
 
-from rasmc_offboard.scenario import Link
+from rasmc_offboard.core.scenario import Link
 
 
 class LinkFaults:

@@ -3,7 +3,7 @@
 Used by the bridge's tests and benchmark, and as the worked example of ``docs/lockstep.md``:
 connect on the API port, attach, then for every tick read the state, optionally send
 commands, and answer with exactly one setpoint echoing the tick's ``time_boot_ms``. Angles
-and positions here are MAVLink's (NED / FRD); convert with ``rasmc_offboard.frames``.
+and positions here are MAVLink's (NED / FRD); convert with ``rasmc_offboard.core.frames``.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard import frames
+from rasmc_offboard.core import frames
 from sim_bridge.lockstep import USER_1
 
 PX4_HOLD = 50593792  # AUTO.LOITER

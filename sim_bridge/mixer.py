@@ -14,8 +14,8 @@ import math
 
 import numpy as np
 
-from rasmc_offboard.plant_params import F450Params
-from rasmc_offboard.types import ControlInput
+from rasmc_offboard.core.plant_params import F450Params
+from rasmc_offboard.core.types import ControlInput
 
 Quad = tuple[float, float, float, float]
 

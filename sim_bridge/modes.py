@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
-from rasmc_offboard import modes as wire
+from rasmc_offboard.core import modes as wire
 
 
 class Behaviour(Enum):
@@ -36,7 +36,7 @@ class Mode:
 
 
 def _modes(numbers: dict[str, int], behaviours: dict[str, Behaviour]) -> tuple[Mode, ...]:
-    """The wire numbers come from ``rasmc_offboard.modes`` (one table for node and bridge)."""
+    """The wire numbers come from ``rasmc_offboard.core.modes`` (one table for node and bridge)."""
     return tuple(Mode(name, numbers[name], behaviour) for name, behaviour in behaviours.items())
 
 

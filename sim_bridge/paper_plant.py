@@ -19,10 +19,10 @@ import math
 import numpy as np
 from numba import njit
 
-from rasmc_offboard.plant_params import PaperPlantParams
-from rasmc_offboard.profile import Profile
-from rasmc_offboard.scenario import Scenario
-from rasmc_offboard.types import ControlInput, VehicleState
+from rasmc_offboard.core.plant_params import PaperPlantParams
+from rasmc_offboard.core.profile import Profile
+from rasmc_offboard.core.scenario import Scenario
+from rasmc_offboard.core.types import ControlInput, VehicleState
 from sim_bridge.perturbations import Perturbations
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")

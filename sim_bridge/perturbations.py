@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from rasmc_offboard.scenario import ALL_AXES, ALL_INPUTS, Scenario
+from rasmc_offboard.core.scenario import ALL_AXES, ALL_INPUTS, Scenario
 
 ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from rasmc_offboard.config import InputError
-from rasmc_offboard.profile import Profile
-from rasmc_offboard.scenario import Scenario
-from rasmc_offboard.types import ControlInput, VehicleState
+from rasmc_offboard.core.config import InputError
+from rasmc_offboard.core.profile import Profile
+from rasmc_offboard.core.scenario import Scenario
+from rasmc_offboard.core.types import ControlInput, VehicleState
 from sim_bridge.perturbations import Perturbations
 
 

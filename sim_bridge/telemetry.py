@@ -1,7 +1,7 @@
 """What the simulated autopilot tells its clients: message builders and per-link stream rates.
 
 Builders turn the autopilot's paper-frame state into MAVLink messages through
-``rasmc_offboard.frames`` (NED positions and velocities, FRD rates, quaternions FRD -> NED).
+``rasmc_offboard.core.frames`` (NED positions and velocities, FRD rates, quaternions FRD -> NED).
 Rates are PX4's defaults for the link's mode (``onboard`` on the API port, ``normal`` on the
 GCS port) and change with SET_MESSAGE_INTERVAL. Geodetic positions are a flat-earth offset
 from PX4 SITL's default home (Zurich), which is exact enough over a test field.
@@ -15,8 +15,8 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard import frames
-from rasmc_offboard.types import VehicleState
+from rasmc_offboard.core import frames
+from rasmc_offboard.core.types import VehicleState
 from sim_bridge.autopilot import Autopilot
 from sim_bridge.home import HOME_ALT_M, HOME_LAT_DEG, HOME_LON_DEG
 

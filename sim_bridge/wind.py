@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from rasmc_offboard.scenario import Wind
+from rasmc_offboard.core.scenario import Wind
 
 BLOCK = 3 * 4096  # normal draws fetched at a time (3 axes x 4096 steps)
 

@@ -36,10 +36,10 @@ import math
 
 import numpy as np
 
-from rasmc_offboard.frames import euler_from_quat
-from rasmc_offboard.plant_params import F450Params
-from rasmc_offboard.scenario import MotorFault, Scenario, Wind
-from rasmc_offboard.types import ControlInput, VehicleState
+from rasmc_offboard.core.frames import euler_from_quat
+from rasmc_offboard.core.plant_params import F450Params
+from rasmc_offboard.core.scenario import MotorFault, Scenario, Wind
+from rasmc_offboard.core.types import ControlInput, VehicleState
 from sim_bridge.mixer import Mixer
 from sim_bridge.perturbations import Perturbations
 from sim_bridge.wind import WindField

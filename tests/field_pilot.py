@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard import modes
+from rasmc_offboard.core import modes
 
 WALL_TIMEOUT_S = 60.0
 

@@ -40,7 +40,7 @@ from typing import Any
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard.flight_log import LogContents, read_flight_log
+from rasmc_offboard.onboard.flight_log import LogContents, read_flight_log
 from sim_bridge.launcher import BridgeProcess
 
 ROOT = Path(__file__).resolve().parent.parent

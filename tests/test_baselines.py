@@ -15,14 +15,14 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rasmc_offboard.controllers.adrc import Eso
-from rasmc_offboard.controllers.factory import make_controller
-from rasmc_offboard.controllers.lqr import chain_gain, lqr_gain, solve_care
-from rasmc_offboard.controllers.pid import PidAttitude
-from rasmc_offboard.offline import run_offline
-from rasmc_offboard.profile import Profile, load_profile
-from rasmc_offboard.scenario import Disturbance, Initial, Scenario, Signal, Trajectory, load_scenario
-from rasmc_offboard.types import AttitudeTarget, ControlInput, Reference, VehicleState
+from rasmc_offboard.core.controllers.adrc import Eso
+from rasmc_offboard.core.controllers.factory import make_controller
+from rasmc_offboard.core.controllers.lqr import chain_gain, lqr_gain, solve_care
+from rasmc_offboard.core.controllers.pid import PidAttitude
+from rasmc_offboard.core.profile import Profile, load_profile
+from rasmc_offboard.core.scenario import Disturbance, Initial, Scenario, Signal, Trajectory, load_scenario
+from rasmc_offboard.core.types import AttitudeTarget, ControlInput, Reference, VehicleState
+from rasmc_offboard.lab.offline import run_offline
 from sim_bridge.paper_plant import PaperPlant, paper_params_from_profile
 
 PAPER = load_profile("paper")

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from rasmc_offboard import bench, cli
-from rasmc_offboard.controllers.factory import CONTROLLERS
+from rasmc_offboard import cli
+from rasmc_offboard.core.controllers.factory import CONTROLLERS
+from rasmc_offboard.lab import bench
 
 SLOW = ("offline", "sitl", "latency", "campaign", "vectorised", "memory", "bridge")
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard import frames
+from rasmc_offboard.core import frames
 from sim_bridge.launcher import BridgeProcess
 from sim_bridge.lockstep_client import LockstepClient, Tick
 

@@ -15,7 +15,11 @@ import pytest
 import yaml
 
 from rasmc_offboard import cli
-from rasmc_offboard.campaign import (
+from rasmc_offboard.core.plant_params import SensorNoise
+from rasmc_offboard.core.safety import Geofence
+from rasmc_offboard.core.scenario import Phase, Scenario, Trajectory
+from rasmc_offboard.core.types import AttitudeTarget, BodyTorques, Reference, VehicleState
+from rasmc_offboard.lab.campaign import (
     ERROR_MAX_M,
     CampaignSpec,
     Sensor,
@@ -27,13 +31,9 @@ from rasmc_offboard.campaign import (
     wilson_interval,
     worst,
 )
-from rasmc_offboard.campaign_vector import run_vectorised
-from rasmc_offboard.experiment import prepare
-from rasmc_offboard.flight_record import FlightRecord
-from rasmc_offboard.plant_params import SensorNoise
-from rasmc_offboard.safety import Geofence
-from rasmc_offboard.scenario import Phase, Scenario, Trajectory
-from rasmc_offboard.types import AttitudeTarget, BodyTorques, Reference, VehicleState
+from rasmc_offboard.lab.campaign_vector import run_vectorised
+from rasmc_offboard.lab.experiment import prepare
+from rasmc_offboard.lab.flight_record import FlightRecord
 from sim_bridge.paper_plant import paper_params_from_profile
 from sim_bridge.plant import make_plant
 

@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from rasmc_offboard import config
-from rasmc_offboard.profile import CONFIG_DIR, Profile, load_profile, profile_data
-from rasmc_offboard.scenario import Scenario, load_scenario, shipped_scenarios
+from rasmc_offboard.core import config
+from rasmc_offboard.core.profile import CONFIG_DIR, Profile, load_profile, profile_data
+from rasmc_offboard.core.scenario import Scenario, load_scenario, shipped_scenarios
 
 
 def paper_dict() -> dict:

@@ -8,9 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rasmc_offboard.controllers.factory import CONTROLLERS, make_controller
-from rasmc_offboard.profile import load_profile
-from rasmc_offboard.types import Reference, VehicleState
+from rasmc_offboard.core.controllers.factory import CONTROLLERS, make_controller
+from rasmc_offboard.core.profile import load_profile
+from rasmc_offboard.core.types import Reference, VehicleState
 
 PROFILES = {name: load_profile(name) for name in ("paper_tuned", "f450")}
 

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from rasmc_offboard import exit_codes
-from rasmc_offboard.flight_log import read_flight_log
+from rasmc_offboard.onboard import exit_codes
+from rasmc_offboard.onboard.flight_log import read_flight_log
 
 CLI = [sys.executable, "-m", "rasmc_offboard.cli"]
 

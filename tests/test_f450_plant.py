@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from rasmc_offboard.frames import euler_from_quat
-from rasmc_offboard.plant_params import PaperPlantParams
-from rasmc_offboard.profile import load_profile
-from rasmc_offboard.scenario import (
+from rasmc_offboard.core.frames import euler_from_quat
+from rasmc_offboard.core.plant_params import PaperPlantParams
+from rasmc_offboard.core.profile import load_profile
+from rasmc_offboard.core.scenario import (
     ActuatorFault,
     Disturbance,
     Gust,
@@ -21,7 +21,7 @@ from rasmc_offboard.scenario import (
     Trajectory,
     Wind,
 )
-from rasmc_offboard.types import ControlInput
+from rasmc_offboard.core.types import ControlInput
 from sim_bridge.f450_plant import F450Plant
 from sim_bridge.paper_plant import PaperPlant
 from sim_bridge.plant import make_plant

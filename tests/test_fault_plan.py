@@ -12,8 +12,8 @@ import pytest
 import yaml
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard import config
-from rasmc_offboard.fault_plan import (
+from rasmc_offboard.core import config
+from rasmc_offboard.onboard.fault_plan import (
     Abort,
     ClearFailure,
     Derate,
@@ -24,7 +24,7 @@ from rasmc_offboard.fault_plan import (
     check_plan_allowed,
     load_fault_plan,
 )
-from rasmc_offboard.flight_log import LogContents, read_flight_log
+from rasmc_offboard.onboard.flight_log import LogContents, read_flight_log
 from sim_bridge.launcher import BridgeProcess
 from sim_bridge.lockstep_client import LockstepClient
 
@@ -250,7 +250,7 @@ def test_a_motor_fault_is_injected_acknowledged_and_the_abort_hands_back_to_hold
         finally:
             px4.close()
         code, log = _fly(32, tmp_path, plan_text, "--allow-fault-injection")
-    assert code == 3  # the abort is a failsafe (rasmc_offboard.exit_codes)
+    assert code == 3  # the abort is a failsafe (rasmc_offboard.onboard.exit_codes)
     (check,) = _events(log, "fault_plan_check")
     assert check["allowed"] and check["sys_failure_en"] == 1.0
     records = _events(log, "fault_plan")

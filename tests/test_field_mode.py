@@ -25,8 +25,9 @@ import pytest
 from field_pilot import Pilot
 from pymavlink import mavutil
 
-from rasmc_offboard import exit_codes, modes
-from rasmc_offboard.flight_log import read_flight_log
+from rasmc_offboard.core import modes
+from rasmc_offboard.onboard import exit_codes
+from rasmc_offboard.onboard.flight_log import read_flight_log
 from sim_bridge.launcher import BridgeProcess
 
 HEADING = 0.6  # the vehicle's heading at takeover; the node's scenario asks for yaw 0 relative to it

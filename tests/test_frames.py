@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from rasmc_offboard import frames
-from rasmc_offboard.types import VehicleState
+from rasmc_offboard.core import frames
+from rasmc_offboard.core.types import VehicleState
 
 angle = st.floats(-math.pi, math.pi, allow_nan=False)
 tilt = st.floats(-1.4, 1.4, allow_nan=False)  # away from the pitch singularity

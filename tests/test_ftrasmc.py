@@ -8,12 +8,12 @@ from collections import deque
 import numpy as np
 import pytest
 
-from rasmc_offboard.controllers.allocation import quad_x_matrix
-from rasmc_offboard.controllers.factory import make_controller
-from rasmc_offboard.offline import run_offline
-from rasmc_offboard.profile import Profile, load_profile
-from rasmc_offboard.scenario import Disturbance, Initial, Phase, Scenario, Signal, Trajectory, load_scenario
-from rasmc_offboard.types import AttitudeTarget, Reference, VehicleState
+from rasmc_offboard.core.controllers.allocation import quad_x_matrix
+from rasmc_offboard.core.controllers.factory import make_controller
+from rasmc_offboard.core.profile import Profile, load_profile
+from rasmc_offboard.core.scenario import Disturbance, Initial, Phase, Scenario, Signal, Trajectory, load_scenario
+from rasmc_offboard.core.types import AttitudeTarget, Reference, VehicleState
+from rasmc_offboard.lab.offline import run_offline
 from sim_bridge.mixer import Mixer
 
 TUNED = load_profile("paper_tuned")

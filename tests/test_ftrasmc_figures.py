@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from rasmc_offboard import cli
-from rasmc_offboard.offline import run_offline
-from rasmc_offboard.paper_figures import onsets, true_lumped_disturbance
-from rasmc_offboard.profile import load_profile
-from rasmc_offboard.scenario import load_scenario
+from rasmc_offboard.core.profile import load_profile
+from rasmc_offboard.core.scenario import load_scenario
+from rasmc_offboard.lab.offline import run_offline
+from rasmc_offboard.lab.paper_figures import onsets, true_lumped_disturbance
 
 NAMES = ("fig3_z_tracking", "fig4_attitude_tracking", "fig5_trajectory_3d", "fig6_position_estimates",
          "fig7_attitude_estimates", "fig8_lumped_disturbance", "error_vs_time")

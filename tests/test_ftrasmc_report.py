@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from rasmc_offboard.fault_estimate_report import injected_motor_faults, motor_fault_estimates, motor_fault_lines
-from rasmc_offboard.flight_log import LogContents
-from rasmc_offboard.offline import run_offline
-from rasmc_offboard.profile import load_profile
-from rasmc_offboard.scenario import load_scenario
+from rasmc_offboard.core.profile import load_profile
+from rasmc_offboard.core.scenario import load_scenario
+from rasmc_offboard.lab.fault_estimate_report import injected_motor_faults, motor_fault_estimates, motor_fault_lines
+from rasmc_offboard.lab.offline import run_offline
+from rasmc_offboard.onboard.flight_log import LogContents
 
 
 def test_the_report_names_the_motor_the_scenario_injected() -> None:

@@ -22,8 +22,8 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink2
 
-from rasmc_offboard.config import InputError
-from rasmc_offboard.link import (
+from rasmc_offboard.core.config import InputError
+from rasmc_offboard.onboard.link import (
     Endpoint,
     LinkClosed,
     LinkError,

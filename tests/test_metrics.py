@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from rasmc_offboard import metrics
-from rasmc_offboard.flight_record import FlightRecord
-from rasmc_offboard.scenario import Disturbance, Phase, Scenario, Trajectory
-from rasmc_offboard.types import AttitudeTarget, BodyTorques, Reference, VehicleState
+from rasmc_offboard.core.scenario import Disturbance, Phase, Scenario, Trajectory
+from rasmc_offboard.core.types import AttitudeTarget, BodyTorques, Reference, VehicleState
+from rasmc_offboard.lab import metrics
+from rasmc_offboard.lab.flight_record import FlightRecord
 
 
 def synthetic(error_x, att_err=lambda t: 0.0, duration: float = 10.0, dt: float = 0.005) -> FlightRecord:

@@ -9,11 +9,11 @@ import socket
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard.autopilot_client import AutopilotClient
-from rasmc_offboard.link import MavlinkLink
-from rasmc_offboard.mission import auto_mission
-from rasmc_offboard.node import stopping_reference
-from rasmc_offboard.types import Reference
+from rasmc_offboard.core.types import Reference
+from rasmc_offboard.onboard.autopilot_client import AutopilotClient
+from rasmc_offboard.onboard.link import MavlinkLink
+from rasmc_offboard.onboard.mission import auto_mission
+from rasmc_offboard.onboard.node import stopping_reference
 
 
 class Sent:

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from rasmc_offboard.profile import load_profile
-from rasmc_offboard.types import ControlInput
+from rasmc_offboard.core.profile import load_profile
+from rasmc_offboard.core.types import ControlInput
 from sim_bridge.mixer import Mixer
 
 PARAMS = load_profile("f450").plant.f450

@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from rasmc_offboard.flight_log import read_flight_log
-from rasmc_offboard.scenario import load_scenario
-from rasmc_offboard.sitl import SitlOptions, run_sitl
+from rasmc_offboard.core.scenario import load_scenario
+from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
+from rasmc_offboard.onboard.flight_log import read_flight_log
 from sim_bridge.launcher import BridgeProcess
 
 SCENARIOS = sorted(p.stem for p in Path("config/scenarios").glob("*.yaml"))

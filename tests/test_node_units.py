@@ -11,12 +11,12 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard import modes
-from rasmc_offboard.autopilot_client import decode_param
-from rasmc_offboard.flight_log import FlightLog, FlightLogError, read_flight_log
-from rasmc_offboard.hover_thrust import HoverThrustEstimator
-from rasmc_offboard.setpoints import Setpoint
-from rasmc_offboard.telemetry import TelemetryFilter
+from rasmc_offboard.core import modes
+from rasmc_offboard.onboard.autopilot_client import decode_param
+from rasmc_offboard.onboard.flight_log import FlightLog, FlightLogError, read_flight_log
+from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
+from rasmc_offboard.onboard.setpoints import Setpoint
+from rasmc_offboard.onboard.telemetry import TelemetryFilter
 
 
 def test_telemetry_rejects_non_finite_reordered_and_out_of_envelope_samples() -> None:
@@ -71,10 +71,10 @@ def test_px4_integer_parameters_are_unpacked_bytewise() -> None:
 
 def test_a_non_finite_setpoint_is_never_sent(tmp_path: Path) -> None:
     """Through a real link to a real socket: the NaN setpoint is replaced by the last good one."""
-    from rasmc_offboard.link import MavlinkLink
-    from rasmc_offboard.node import FlyOptions, OffboardNode
-    from rasmc_offboard.profile import load_profile
-    from rasmc_offboard.scenario import load_scenario
+    from rasmc_offboard.core.profile import load_profile
+    from rasmc_offboard.core.scenario import load_scenario
+    from rasmc_offboard.onboard.link import MavlinkLink
+    from rasmc_offboard.onboard.node import FlyOptions, OffboardNode
 
     async def run() -> tuple[list[float], int]:
         peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

@@ -7,7 +7,7 @@ import random
 
 import pytest
 
-from rasmc_offboard.safety import OscillationGuard
+from rasmc_offboard.core.safety import OscillationGuard
 
 
 def fly(guard: OscillationGuard, roll, seconds: float = 10.0, hz: float = 50.0, noise: float = 0.0) -> str | None:
@@ -36,7 +36,7 @@ def test_slow_or_small_tilts_and_noisy_transients_do_not() -> None:
 def test_attitude_response_fit_recovers_lag_and_delay() -> None:
     import numpy as np
 
-    from rasmc_offboard.attitude_response import fit
+    from rasmc_offboard.onboard.attitude_response import fit
 
     dt, lag, delay = 0.02, 0.14, 0.10
     t = np.arange(0.0, 6.0, dt)

@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from rasmc_offboard.profile import load_profile
-from rasmc_offboard.scenario import ActuatorFault, Disturbance, Scenario, Signal, Trajectory
-from rasmc_offboard.types import ControlInput
+from rasmc_offboard.core.profile import load_profile
+from rasmc_offboard.core.scenario import ActuatorFault, Disturbance, Scenario, Signal, Trajectory
+from rasmc_offboard.core.types import ControlInput
 from sim_bridge.paper_plant import PaperPlant, paper_params_from_profile
 from sim_bridge.plant import PlantConfigError, make_plant
 
@@ -139,7 +139,7 @@ def test_no_events_before_the_origin_is_set() -> None:
 
 
 def test_motor_faults_need_the_f450() -> None:
-    from rasmc_offboard.scenario import MotorFault
+    from rasmc_offboard.core.scenario import MotorFault
 
     with pytest.raises(PlantConfigError, match="f450"):
         make_plant("paper", PROFILE, scenario(motor_faults=[MotorFault(start_s=1.0)]))

@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from rasmc_offboard.controllers.base import control_input
-from rasmc_offboard.controllers.factory import make_controller
-from rasmc_offboard.offline import run_offline
-from rasmc_offboard.plant_params import SensorNoise
-from rasmc_offboard.profile import Profile, load_profile
-from rasmc_offboard.scenario import Initial, Phase, Scenario, Trajectory, load_scenario
-from rasmc_offboard.types import AttitudeTarget
+from rasmc_offboard.core.controllers.base import control_input
+from rasmc_offboard.core.controllers.factory import make_controller
+from rasmc_offboard.core.plant_params import SensorNoise
+from rasmc_offboard.core.profile import Profile, load_profile
+from rasmc_offboard.core.scenario import Initial, Phase, Scenario, Trajectory, load_scenario
+from rasmc_offboard.core.types import AttitudeTarget
+from rasmc_offboard.lab.offline import run_offline
 from sim_bridge.paper_plant import PaperPlant, paper_params_from_profile
 
 TUNED = load_profile("paper_tuned")
@@ -125,7 +125,7 @@ def _noisy_hover(deadzone: float, seconds: float = 30.0) -> tuple[np.ndarray, fl
     plant.reset((0, 0, 2), 0.0)
     scn = Scenario(name="h", duration_s=seconds, trajectory=Trajectory(kind="hover", center_m=(0, 0, 2)))
     ctrl = make_controller("rasmc", profile)
-    from rasmc_offboard.trajectories import make_trajectory
+    from rasmc_offboard.core.trajectories import make_trajectory
 
     ref = make_trajectory(scn.trajectory)
     sigma = []
@@ -153,7 +153,7 @@ def test_adaptation_stays_bounded_under_noise() -> None:
 
 def test_reset_restores_the_initial_estimates() -> None:
     ctrl = make_controller("rasmc", TUNED)
-    from rasmc_offboard.types import Reference, VehicleState
+    from rasmc_offboard.core.types import Reference, VehicleState
 
     ctrl.position.update(0.0, VehicleState(vx=1.0), Reference(x=1.0))
     assert ctrl.estimates()["sigma_x"] > 0.0

@@ -8,10 +8,10 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from rasmc_offboard.flight_log import read_flight_log
-from rasmc_offboard.rate_command import RateCommand
-from rasmc_offboard.sitl import SitlOptions, run_sitl
-from rasmc_offboard.types import AttitudeTarget, VehicleState
+from rasmc_offboard.core.types import AttitudeTarget, VehicleState
+from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
+from rasmc_offboard.onboard.flight_log import read_flight_log
+from rasmc_offboard.onboard.rate_command import RateCommand
 
 
 def test_rate_command_puts_the_error_on_the_sliding_surface() -> None:

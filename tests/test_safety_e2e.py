@@ -17,8 +17,9 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 from safety_harness import all_finite, setpoint_values
 
-from rasmc_offboard import exit_codes, frames, modes
-from rasmc_offboard.experiment import prepare, simulate
+from rasmc_offboard.core import frames, modes
+from rasmc_offboard.lab.experiment import prepare, simulate
+from rasmc_offboard.onboard import exit_codes
 
 PX4_HOLD = modes.do_set_mode_params("px4", "AUTO.LOITER")
 PX4_LAND = modes.do_set_mode_params("px4", "AUTO.LAND")
@@ -72,7 +73,7 @@ def control_start_s(flight) -> float:
 # --- an exception in the control path ------------------------------------------------------------
 
 RAISE_IN_POSITION_LOOP = """
-from rasmc_offboard.controllers.rasmc import RasmcPosition
+from rasmc_offboard.core.controllers.rasmc import RasmcPosition
 _update = RasmcPosition.update
 def update(self, t, st, ref):
     if t >= 3.0:
@@ -109,8 +110,8 @@ def test_the_failsafe_commands_the_profiles_action(node_flights, failsafe_action
 NAN_TORQUES = """
 import itertools
 import math
-from rasmc_offboard.controllers.rasmc import RasmcAttitude
-from rasmc_offboard.types import BodyTorques
+from rasmc_offboard.core.controllers.rasmc import RasmcAttitude
+from rasmc_offboard.core.types import BodyTorques
 _update = RasmcAttitude.update
 def update(self, t, st, target):
     torques = _update(self, t, st, target)
@@ -120,7 +121,7 @@ RasmcAttitude.update = update
 
 NAN_THRUST = """
 import dataclasses, math
-from rasmc_offboard.controllers.rasmc import RasmcPosition
+from rasmc_offboard.core.controllers.rasmc import RasmcPosition
 _update = RasmcPosition.update
 def update(self, t, st, ref):
     target = _update(self, t, st, ref)
@@ -296,7 +297,7 @@ def test_tuned_rasmc_tracks_paper_helix_within_bounds_offline() -> None:
 
 
 def test_tuned_rasmc_tracks_paper_helix_within_bounds_over_mavlink(node_flights) -> None:
-    from rasmc_offboard.report import build_report
+    from rasmc_offboard.lab.report import build_report
 
     flight = node_flights.fly(112, "paper_helix", node_args=("--setpoint", "actuator"), deadline_s=90.0)
     assert flight.code == 0, flight.output[-2000:]

@@ -6,9 +6,9 @@ import dataclasses
 
 import pytest
 
-from rasmc_offboard.controllers.factory import make_controller
-from rasmc_offboard.profile import load_profile
-from rasmc_offboard.types import AttitudeTarget, Reference, VehicleState
+from rasmc_offboard.core.controllers.factory import make_controller
+from rasmc_offboard.core.profile import load_profile
+from rasmc_offboard.core.types import AttitudeTarget, Reference, VehicleState
 
 TUNED = load_profile("paper_tuned")
 DRAG_MAX, SIGMA_MAX, DRAG_START = 0.2, 0.5, 0.1

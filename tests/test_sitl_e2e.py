@@ -20,10 +20,10 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard import exit_codes
-from rasmc_offboard.experiment import prepare, simulate
-from rasmc_offboard.flight_log import FlightLogError, read_flight_log
-from rasmc_offboard.sitl import SitlOptions, run_sitl
+from rasmc_offboard.lab.experiment import prepare, simulate
+from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
+from rasmc_offboard.onboard import exit_codes
+from rasmc_offboard.onboard.flight_log import FlightLogError, read_flight_log
 from sim_bridge.launcher import BridgeProcess
 
 CONFIG = "paper_tuned"

@@ -24,8 +24,8 @@ from pathlib import Path
 
 import pytest
 
-from rasmc_offboard.flight_log import read_flight_log
-from rasmc_offboard.sd_notify import SystemdNotifier, socket_address, watchdog_interval_s
+from rasmc_offboard.onboard.flight_log import read_flight_log
+from rasmc_offboard.onboard.sd_notify import SystemdNotifier, socket_address, watchdog_interval_s
 from sim_bridge.launcher import BridgeProcess
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -155,7 +155,7 @@ def test_watchdog_of_another_pid_is_not_ours(tmp_path: Path) -> None:
 def test_a_broken_socket_never_raises_is_logged_once_and_counted(tmp_path: Path,
                                                                  caplog: pytest.LogCaptureFixture) -> None:
     notifier = SystemdNotifier.from_environment({"NOTIFY_SOCKET": str(tmp_path / "nobody-listens")})
-    with caplog.at_level(logging.WARNING, logger="rasmc_offboard.sd_notify"):
+    with caplog.at_level(logging.WARNING, logger="rasmc_offboard.onboard.sd_notify"):
         notifier.ready()
         for _ in range(3):
             notifier.status("x")

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from rasmc_offboard.scenario import Trajectory, Waypoint
-from rasmc_offboard.trajectories import make_trajectory
+from rasmc_offboard.core.scenario import Trajectory, Waypoint
+from rasmc_offboard.core.trajectories import make_trajectory
 
 SPECS = [
     Trajectory(kind="helix", center_m=(0, 0, 2), radius_m=3, omega_rad_s=1, climb_mps=0.5, yaw_rad=0.5),

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from rasmc_offboard import exit_codes
+from rasmc_offboard.onboard import exit_codes
 from tests_real_sitl.conftest import Sitl
 from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, rms, scenario, tracking_errors
 from tests_real_sitl.pilot import Pilot

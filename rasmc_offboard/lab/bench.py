@@ -1,0 +1,377 @@
+"""``rasmc-offboard bench``: speed figures, measured here and printed (a benchmark, not a test).
+
+- ``controller_step_us``: one full position + attitude step per controller, median over many
+  steps of a flight (states and references change every call, as in flight).
+- ``plant_step_us``: one physics step per plant (RK4 at the profile's step), median of batches.
+- ``offline_rtf``: paper_helix with RASMC at 1 kHz physics, simulated seconds per wall second.
+- ``sitl_lockstep_rtf``: paper_helix flown by ``rasmc-offboard sitl`` (bridge subprocess in lockstep,
+  the node over MAVLink, profile paper_tuned): the simulated seconds the bridge advanced (takeoff,
+  scenario, landing; its status JSON) over the wall time of the whole command, bridge start to stop.
+  Measured in the same invocation as ``offline_rtf``, so the two can be compared.
+- ``sitl_lockstep_rtf_f450``: the same for motor_loss_30 on the F450 plant (profile f450).
+- ``latency_ms``: p50/p99 of the node's telemetry-in to setpoint-out time (``link.latency_ms``) in a
+  realtime SITL flight of paper_helix.
+- ``campaign_1000_wall_s``: ``rasmc-offboard campaign --scenario paper_helix --config paper_tuned
+  --runs 1000 --seed 0`` (RASMC, every core), wall time. ``campaign_1000_vectorised_wall_s``: the same
+  1000 draws of paper plant + RASMC vectorised across runs in NumPy (``campaign_vector.py``), one
+  process. ``--quick`` flies 200 runs each way and leaves both ``null`` (``details`` has the 200-run
+  walls): the vectorised cost is not proportional to the runs, so scaling it up would mislead.
+- ``node_peak_rss_mb``: peak resident memory (``ru_maxrss`` of the child, MiB) of ``rasmc-offboard fly
+  --auto`` run as a subprocess (its ``VmHWM``) through a 60 s realtime flight (a 1 m circle; ``--quick``: 15 s).
+- ``bridge``: ``sim_bridge.bench.bridge_bench()`` (bridge cost per physics step, telemetry jitter,
+  the reference client's lockstep speed).
+
+The SITL parts use instances ``instance_base`` .. ``instance_base + 6`` (default 80: the tests use
+1-39, and 40-79 would share their ports, see ``check_instance_base``). ``--skip`` takes any of
+``SECTIONS``. ``goals_table`` prints each figure beside its goal.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from rasmc_offboard.core.controllers.factory import CONTROLLERS, make_controller
+from rasmc_offboard.core.profile import load_profile, resolve_profile_path
+from rasmc_offboard.core.types import ControlInput, Reference, VehicleState
+
+SECTIONS = ("controller", "plant", "offline", "sitl", "latency", "campaign", "vectorised", "memory", "bridge")
+SITL_PROFILE = "paper_tuned"
+# Instance N binds 14580+N and sends to 14540+N, so N and N+40 share a port: 80.. stays clear of the
+# tests' 1-39 (and of 41-79, their partners).
+DEFAULT_INSTANCE_BASE = 80
+# base: lockstep paper_helix, +1 lockstep F450, +2 latency, +3 memory, +4..+6 the bridge's own bench
+INSTANCES_USED = 7
+TEST_INSTANCES = range(1, 80)  # the tests' 1-39 and the instances that share their ports
+MAX_INSTANCE = 400  # the bridge's --instance range
+API_PORT_BASE = 14540
+
+# (figure, key path into the results, "<=" or ">=", goal, unit): the goals of issues 1 and 12.
+GOALS: tuple[tuple[str, tuple[str, ...], str, float, str], ...] = (
+    ("RASMC position + attitude step", ("controller_step_us", "rasmc"), "<=", 20.0, "us"),
+    ("offline paper_helix (RASMC, 1 kHz physics)", ("offline_rtf",), ">=", 100.0, "x real time"),
+    ("lockstep sitl paper_helix, whole command", ("sitl_lockstep_rtf",), ">=", 10.0, "x real time"),
+    ("lockstep sitl motor_loss_30 (F450), whole command", ("sitl_lockstep_rtf_f450",), ">=", 15.0, "x real time"),
+    ("realtime latency p99 (telemetry in to setpoint out)", ("latency_ms", "p99"), "<=", 2.0, "ms"),
+    ("campaign, 1000 runs", ("campaign_1000_wall_s",), "<=", 120.0, "s"),
+)
+# Figures without a goal, shown beside the others.
+FIGURES: tuple[tuple[str, tuple[str, ...], str], ...] = (
+    ("paper plant step", ("plant_step_us", "paper"), "us"),
+    ("F450 plant step", ("plant_step_us", "f450"), "us"),
+    ("vectorised campaign, 1000 runs", ("campaign_1000_vectorised_wall_s",), "s"),
+    ("node peak RSS", ("node_peak_rss_mb",), "MiB"),
+    ("bridge cost per physics step", ("bridge", "step_cost_us"), "us"),
+    ("bridge lockstep paper_helix, 50 Hz reference client", ("bridge", "lockstep_paper_helix", "rtf"),
+     "x real time"),
+)
+
+
+def check_instance_base(base: int) -> None:
+    """The bench's instances must exist and must not share a port with the tests' (N and N+40 share one)."""
+    from rasmc_offboard.core.config import InputError
+
+    last = base + INSTANCES_USED - 1
+    if base < 0 or last > MAX_INSTANCE:
+        raise InputError(f"--instance-base {base}: expected 0..{MAX_INSTANCE - INSTANCES_USED + 1} "
+                         f"(the bench uses instances N..N+{INSTANCES_USED - 1})")
+    if any(i in TEST_INSTANCES for i in range(base, last + 1)):
+        print(f"rasmc-offboard bench: warning: instances {base}..{last} share ports with the tests' 1-39 "
+              f"(and 41-79); do not run both at once", file=sys.stderr)
+
+
+def _lookup(results: dict[str, Any], path: tuple[str, ...]) -> float | None:
+    value: Any = results
+    for key in path:
+        if not isinstance(value, dict) or value.get(key) is None:
+            return None
+        value = value[key]
+    return float(value)
+
+
+def goals(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each goal with what was measured and whether it passed (``None``: not measured in this run)."""
+    out = []
+    for label, path, op, goal, unit in GOALS:
+        measured = _lookup(results, path)
+        passed = None if measured is None else (measured <= goal if op == "<=" else measured >= goal)
+        out.append({"figure": ".".join(path), "label": label, "goal": f"{op} {goal:g} {unit}",
+                    "measured": measured, "pass": passed})
+    return out
+
+
+def goals_table(results: dict[str, Any]) -> str:
+    """A Markdown table: figure, goal, measured, pass/miss; then the figures that have no goal."""
+    rows = ["| figure | goal | measured | |", "|---|---|---|---|"]
+    for g, (_, _, _, _, unit) in zip(goals(results), GOALS, strict=True):
+        measured = "skipped" if g["measured"] is None else f"{g['measured']:.3g} {unit}"
+        verdict = {True: "pass", False: "**miss**", None: ""}[g["pass"]]
+        rows.append(f"| {g['label']} (`{g['figure']}`) | {g['goal']} | {measured} | {verdict} |")
+    for label, path, unit in FIGURES:
+        value = _lookup(results, path)
+        if value is not None:
+            rows.append(f"| {label} (`{'.'.join(path)}`) | | {value:.3g} {unit} | |")
+    return "\n".join(rows)
+
+
+def _states(n: int) -> list[tuple[VehicleState, Reference]]:
+    """A deterministic sweep of states and references around a hover (no RNG needed)."""
+    out = []
+    for i in range(n):
+        a = 0.01 * i
+        out.append((VehicleState(math.sin(a), math.cos(a), 2.0 + 0.1 * math.sin(3 * a), 0.3 * math.cos(a), 0.2,
+                                 0.1 * math.sin(a), 0.05 * math.sin(2 * a), -0.04 * math.cos(a), 0.5,
+                                 0.1 * math.cos(a), 0.1 * math.sin(a), 0.02),
+                    Reference(3 * math.cos(a), 3 * math.sin(a), 2.0 + 0.5 * a, -3 * math.sin(a), 3 * math.cos(a),
+                              0.5, -3 * math.cos(a), -3 * math.sin(a), 0.0, 0.5)))
+    return out
+
+
+def controller_step_us(name: str, profile_name: str = "paper", steps: int = 4000, repeats: int = 5) -> float:
+    profile = load_profile(profile_name)
+    ctrl = make_controller(name, profile)
+    samples = _states(steps)
+    dt = 1.0 / profile.loops.attitude_hz
+    medians = []
+    for _ in range(repeats):
+        ctrl.reset()
+        started = time.perf_counter_ns()
+        for k, (state, ref) in enumerate(samples):
+            t = k * dt
+            target = ctrl.position.update(t, state, ref)
+            ctrl.attitude.update(t, state, target)
+        medians.append((time.perf_counter_ns() - started) / steps / 1000.0)
+    return statistics.median(medians)
+
+
+def plant_step_us(kind: str, steps: int = 5000, repeats: int = 5) -> float | None:
+    from rasmc_offboard.core.scenario import load_scenario
+    from sim_bridge.plant import PlantConfigError, make_plant
+
+    profile_name = "paper" if kind == "paper" else "f450"
+    try:
+        profile = load_profile(profile_name)
+        plant = make_plant(kind, profile, load_scenario("paper_helix"))
+    except (PlantConfigError, FileNotFoundError):
+        return None
+    weight = profile.vehicle.mass_kg * profile.vehicle.gravity_mps2
+    u = ControlInput(weight, 0.001, -0.001, 0.0)
+    results = []
+    for _ in range(repeats):
+        plant.reset((0.0, 0.0, 2.0), 0.0)
+        started = time.perf_counter_ns()
+        for _ in range(steps // 5):
+            plant.advance(u, 5)
+        results.append((time.perf_counter_ns() - started) / steps / 1000.0)
+    return statistics.median(results)
+
+
+def offline_rtf(repeats: int = 3) -> float:
+    from rasmc_offboard.core.scenario import load_scenario
+    from rasmc_offboard.lab.offline import run_offline
+
+    scenario = load_scenario("paper_helix")
+    profile = load_profile("paper_tuned")
+    walls = [run_offline(scenario, profile, "rasmc", "paper").wall_s for _ in range(repeats)]
+    return scenario.duration_s / statistics.median(walls)
+
+
+def _sitl(realtime: bool, instance: int, out_dir: Path, scenario: str = "paper_helix",
+          config: str = SITL_PROFILE) -> dict[str, Any]:
+    from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
+
+    result, code = run_sitl(SitlOptions(scenario=scenario, config=config, instance=instance,
+                                        realtime=realtime, out_dir=out_dir))
+    if code != 0:
+        raise RuntimeError(f"the SITL flight failed (exit {code}): {result['outcome']}")
+    return result
+
+
+def sitl_lockstep(instance: int = DEFAULT_INSTANCE_BASE, scenario: str = "paper_helix",
+                  config: str = SITL_PROFILE) -> dict[str, float]:
+    """Simulated seconds of the whole lockstep ``sitl`` flight over its wall time (module docstring)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        result = _sitl(False, instance, Path(tmp), scenario, config)
+    sim_s, wall_s = result["bridge"]["sim_time_s"], result["wall_s"]
+    return {"rtf": sim_s / wall_s, "sim_s": sim_s, "wall_s": wall_s, "scenario": scenario}
+
+
+def realtime_latency_ms(instance: int = DEFAULT_INSTANCE_BASE + 2) -> dict[str, float]:
+    """The node's telemetry-to-setpoint latency in a realtime SITL flight of paper_helix."""
+    with tempfile.TemporaryDirectory() as tmp:
+        result = _sitl(True, instance, Path(tmp))
+    latency = result["link"]["latency_ms"]
+    return {"p50": latency["p50"], "p99": latency["p99"], "max": latency["max"],
+            "setpoints": result["link"]["setpoints_sent"]}
+
+
+def campaign_wall_s(runs: int = 1000, workers: int | None = None) -> float:
+    """Wall time of a ``runs``-run RASMC campaign of paper_helix (profile paper_tuned, seed 0)."""
+    from rasmc_offboard.lab.campaign import CampaignSpec, run_campaign
+    from rasmc_offboard.lab.experiment import prepare
+
+    exp = prepare("paper_helix", "paper", SITL_PROFILE)
+    return run_campaign(CampaignSpec(exp.scenario, exp.profile, "paper", 0, ("rasmc",)), runs, workers=workers)[1]
+
+
+def vectorised_campaign_wall_s(runs: int = 1000) -> float:
+    """Wall time of the same draws flown by the NumPy-vectorised paper plant + RASMC (one process)."""
+    from rasmc_offboard.lab.campaign import CampaignSpec
+    from rasmc_offboard.lab.campaign_vector import run_vectorised
+    from rasmc_offboard.lab.experiment import prepare
+
+    exp = prepare("paper_helix", "paper", SITL_PROFILE)
+    started = time.perf_counter()
+    run_vectorised(CampaignSpec(exp.scenario, exp.profile, "paper", 0, ("rasmc",)), range(runs))
+    return time.perf_counter() - started
+
+
+def _circle_scenario(path: Path, duration_s: float) -> Path:
+    """A 1 m circle at 2 m on the paper plant, ``duration_s`` long (paper_helix would climb out of the fence)."""
+    path.write_text(yaml.safe_dump({
+        "name": "bench_circle", "plant": "paper", "duration_s": duration_s,
+        "trajectory": {"kind": "circle", "center_m": [0.0, 0.0, 2.0], "radius_m": 1.0, "omega_rad_s": 0.5},
+        "initial": {"position_m": [1.0, 0.0, 0.0]}}))
+    return path
+
+
+def _vm_hwm_kib(pid: int) -> int | None:
+    """The process's peak resident set (``VmHWM``), kB; ``None`` once it has exited."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    except (FileNotFoundError, ProcessLookupError):
+        pass
+    return None
+
+
+def node_peak_rss(duration_s: float = 60.0, instance: int = DEFAULT_INSTANCE_BASE + 3) -> dict[str, Any]:
+    """Peak RSS of the node (``rasmc-offboard fly --auto`` as a subprocess) through a realtime flight.
+
+    ``VmHWM`` of the node's own process, sampled every 0.1 s until it exits (it only grows). Not the
+    child's ``ru_maxrss``: Linux carries the parent's high-water mark across fork and exec into it.
+    """
+    from sim_bridge.launcher import BridgeProcess
+
+    with tempfile.TemporaryDirectory() as tmp:
+        scenario = str(_circle_scenario(Path(tmp) / "circle.yaml", duration_s))
+        config = str(resolve_profile_path(SITL_PROFILE))
+        with BridgeProcess(["--instance", str(instance), "--realtime", "--no-gcs", "--scenario", scenario,
+                            "--config", config]), open(Path(tmp) / "node.out", "wb") as out, \
+                open(Path(tmp) / "node.err", "wb") as err:
+            started = time.monotonic()
+            node = subprocess.Popen([sys.executable, "-m", "rasmc_offboard.cli", "fly", "--connect",
+                                     f"udpin://127.0.0.1:{API_PORT_BASE + instance}", "--config", config,
+                                     "--scenario", scenario, "--auto", "--log-dir", str(Path(tmp) / "logs")],
+                                    stdout=out, stderr=err)
+            peak_kib = 0
+            while node.poll() is None:
+                peak_kib = max(peak_kib, _vm_hwm_kib(node.pid) or 0)
+                time.sleep(0.1)
+            wall = time.monotonic() - started
+        if node.returncode != 0:
+            raise RuntimeError(f"the node exited {node.returncode}: {(Path(tmp) / 'node.err').read_text()[-2000:]}")
+        summary = json.loads((Path(tmp) / "node.out").read_text())
+    return {"peak_rss_mb": peak_kib / 1024.0, "flight_s": duration_s, "wall_s": wall,
+            "outcome": summary["outcome"]["reason"], "latency_ms": summary["link"]["latency_ms"]}
+
+
+def _available_controllers() -> list[str]:
+    profile = load_profile("paper")
+    names = []
+    for name in CONTROLLERS:
+        try:
+            make_controller(name, profile)
+        except ValueError:
+            continue
+        names.append(name)
+    return names
+
+
+def run_benchmarks(quick: bool = False, skip: tuple[str, ...] = (),
+                   log: Callable[[str], None] = lambda line: None,
+                   instance_base: int = DEFAULT_INSTANCE_BASE) -> dict[str, Any]:
+    """Every section not in ``skip`` (``SECTIONS``); a skipped figure is ``None``. ``log`` hears each start.
+    SITL instances ``instance_base`` .. ``instance_base + INSTANCES_USED - 1``."""
+    check_instance_base(instance_base)
+    unknown = sorted(set(skip) - set(SECTIONS))
+    if unknown:
+        from rasmc_offboard.core.config import InputError
+
+        raise InputError(f"--skip: unknown section(s) {', '.join(unknown)}; expected some of {', '.join(SECTIONS)}")
+    repeats = 2 if quick else 5
+    runs = 200 if quick else 1000
+    details: dict[str, Any] = {}
+    results: dict[str, Any] = {
+        "machine": {"python": platform.python_version(), "processor": platform.machine(), "cpus": os.cpu_count()},
+        "quick": quick, "skipped": list(skip), "instance_base": instance_base,
+    }
+
+    def section(name: str, key: str, measure: Callable[[], Any]) -> None:
+        if name in skip:
+            results[key] = None
+            return
+        log(f"bench: {name} ...")
+        results[key] = measure()
+
+    section("controller", "controller_step_us",
+            lambda: {name: controller_step_us(name, repeats=repeats) for name in _available_controllers()})
+    section("plant", "plant_step_us",
+            lambda: {kind: plant_step_us(kind, repeats=repeats) for kind in ("paper", "f450")})
+    section("offline", "offline_rtf", lambda: offline_rtf(repeats=1 if quick else 3))
+
+    def lockstep() -> float:
+        details["sitl_lockstep"] = sitl_lockstep(instance_base)
+        return details["sitl_lockstep"]["rtf"]
+
+    def lockstep_f450() -> float:
+        details["sitl_lockstep_f450"] = sitl_lockstep(instance_base + 1, "motor_loss_30", "f450")
+        return details["sitl_lockstep_f450"]["rtf"]
+
+    def latency() -> dict[str, float]:
+        details["latency"] = realtime_latency_ms(instance_base + 2)
+        return {k: details["latency"][k] for k in ("p50", "p99")}
+
+    def campaign() -> float | None:
+        wall = campaign_wall_s(runs)
+        details["campaign"] = {"runs": runs, "wall_s": wall, "workers": os.cpu_count()}
+        return wall if runs == 1000 else None
+
+    def vectorised() -> float | None:
+        wall = vectorised_campaign_wall_s(runs)
+        details["vectorised"] = {"runs": runs, "wall_s": wall, "workers": 1}
+        return wall if runs == 1000 else None
+
+    def memory() -> float:
+        details["memory"] = node_peak_rss(15.0 if quick else 60.0, instance_base + 3)
+        return details["memory"]["peak_rss_mb"]
+
+    section("sitl", "sitl_lockstep_rtf", lockstep)
+    section("sitl", "sitl_lockstep_rtf_f450", lockstep_f450)
+    section("latency", "latency_ms", latency)
+    section("campaign", "campaign_1000_wall_s", campaign)
+    section("vectorised", "campaign_1000_vectorised_wall_s", vectorised)
+    section("memory", "node_peak_rss_mb", memory)
+
+    def bridge() -> dict[str, Any]:
+        from sim_bridge.bench import bridge_bench
+
+        return bridge_bench(instance_base + 4)
+
+    section("bridge", "bridge", bridge)
+    results["details"] = details
+    results["goals"] = goals(results)
+    return results

@@ -1,0 +1,178 @@
+"""``rasmc-offboard fly``: open the link and the logs, run the node, summarise the flight.
+
+Every flight writes, under ``--log-dir``, ``<stamp>-<scenario>.jsonl`` (the flight log,
+``flight_log.py``) and ``<stamp>-<scenario>.tlog`` (all MAVLink traffic, pymavlink's format).
+The summary (``summary``) is what ``sitl`` merges into its JSON. The exit code says how the
+flight ended (``exit_codes``); while it runs, a one-line status goes to stderr (``progress.StatusLine``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from rasmc_offboard.core.progress import StatusLine
+from rasmc_offboard.onboard import exit_codes
+from rasmc_offboard.onboard.flight_log import FlightLog
+from rasmc_offboard.onboard.link import LinkError, MavlinkLink
+from rasmc_offboard.onboard.node import FlyOptions, NodeError, NodeRefusal, OffboardNode, Phase
+from rasmc_offboard.onboard.sd_notify import SystemdNotifier
+
+STATUS_PERIOD_S = 0.25
+
+
+def _percentiles_ms(values: list[float]) -> dict[str, float | None]:
+    if not values:
+        return {"p50": None, "p99": None, "max": None}
+    ordered = sorted(values)
+
+    def pick(q: float) -> float:
+        return ordered[min(len(ordered) - 1, int(q * (len(ordered) - 1) + 0.5))] * 1000.0
+
+    return {"p50": pick(0.5), "p99": pick(0.99), "max": ordered[-1] * 1000.0}
+
+
+def _jitter(ticks: list[float], period_s: float) -> list[float]:
+    return [abs((b - a) - period_s) for a, b in itertools.pairwise(ticks)]
+
+
+def log_paths(log_dir: Path, scenario: str) -> tuple[Path, Path]:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    base = log_dir / f"{stamp}-{scenario}"
+    return base.with_suffix(".jsonl"), base.with_suffix(".tlog")
+
+
+def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
+    stats = node.stats
+    period = 1.0 / node.control_hz
+    jitter = _percentiles_ms(_jitter(stats.tick_wall_s, period))
+    return {
+        "outcome": {"reason": node.outcome.reason, "detail": node.outcome.detail},
+        "link": {
+            "telemetry_received": stats.telemetry_received, "setpoints_sent": stats.setpoints_sent,
+            "rejected_frames": node.link.stats.rejected_frames, "foreign_dropped": node.link.stats.foreign_dropped,
+            "telemetry_rejected": dict(node.telemetry.rejected),
+            "nonfinite_setpoints_blocked": stats.nonfinite_setpoints_blocked,
+            "latency_ms": _percentiles_ms(stats.latency_s),
+            "loop_jitter_ms": {"p50": jitter["p50"], "p99": jitter["p99"]},
+            "lockstep": node.lockstep,
+        },
+        "failsafe": {k: node.failsafe.get(k) for k in ("triggered", "reason", "t_s", "detection_latency_s")},
+        "pilot_override": {"detected": node.override_detected, "t_s": node.override_t_s},
+        "hover_thrust": {"final": node.hover.hover, "updates": node.hover.updates},
+        "fault_plan": [r.__dict__ for r in node.faults.records] if node.faults is not None else None,
+        "logs": {"flight_log": str(flight_log), "tlog": str(tlog)},
+        "mean_latency_ms": statistics.fmean(stats.latency_s) * 1000.0 if stats.latency_s else None,
+    }
+
+
+def status_text(node: OffboardNode, since: float) -> tuple[str, tuple[Any, ...]]:
+    """State, mode, error and link of a node running since ``since`` (monotonic), in one line; and what of
+    it counts as a change."""
+    status, stats = node.client.status, node.link.stats
+    t = node._scenario_time()
+    parts = [node.phase.value if t is None else f"{node.phase.value} t={t:.1f}s",
+             f"mode {status.mode}{' armed' if status.armed else ''}"]
+    if stats.frames_in == 0:
+        parts.append(f"link: nothing heard from {node.opts.url} for {time.monotonic() - since:.0f} s")
+    else:
+        parts.append(f"link: {stats.frames_in} in {stats.frames_out} out, {node.stats.telemetry_received} telemetry")
+    problem = ""
+    if node.failsafe.get("reason"):
+        problem = f"failsafe: {node.failsafe['reason']}"
+    elif node.error:
+        problem = f"error: {node.error}"
+    elif node.finished.is_set():
+        problem = f"ended: {node.outcome.reason} {node.outcome.detail}".rstrip()
+    if problem:
+        parts.append(problem)
+    return " | ".join(parts), (node.phase, status.mode, status.armed, stats.frames_in > 0, problem)
+
+
+async def _show_status(node: OffboardNode, line: StatusLine, since: float) -> None:
+    while True:
+        line.show(*status_text(node, since))
+        await asyncio.sleep(STATUS_PERIOD_S)
+
+
+async def _run_node(node: OffboardNode) -> None:
+    """``node.run()``, except that a signal while still waiting for the first HEARTBEAT ends at once."""
+    run = asyncio.ensure_future(node.run())
+    finished = asyncio.ensure_future(node.finished.wait())
+    try:
+        await asyncio.wait({run, finished}, return_when=asyncio.FIRST_COMPLETED)
+        if not run.done() and node.phase == Phase.CONNECTING:
+            run.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await run
+            return
+        await run
+    finally:
+        finished.cancel()
+
+
+async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | None, int]:
+    """Fly once; returns the summary (None if no vehicle ever answered) and the exit code (``exit_codes``)."""
+    flight_log, tlog = log_paths(Path(opts.log_dir), opts.scenario.name)
+    node_cfg = opts.profile.node
+    header = {"scenario": opts.scenario.name, "controller": opts.controller, "profile": opts.profile.name,
+              "autopilot": opts.autopilot, "setpoint": opts.setpoint, "auto": opts.auto, "url": opts.url,
+              "phases": [{"name": p.name, "start_s": p.start_s, "end_s": p.end_s} for p in opts.scenario.phases],
+              "first_event_s": opts.scenario.first_event_s(), "duration_s": opts.scenario.duration_s}
+    try:
+        Path(opts.log_dir).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"rasmc-offboard fly: --log-dir {opts.log_dir}: {exc.strerror}", file=sys.stderr)
+        return None, exit_codes.REFUSED
+    try:
+        link = await MavlinkLink.open(opts.url, source_system=node_cfg.source_system,
+                                      source_component=node_cfg.source_component,
+                                      target_system=node_cfg.target_system,
+                                      target_component=node_cfg.target_component,
+                                      signing_key_file=node_cfg.signing_key_file, tlog_path=str(tlog))
+    except LinkError as exc:
+        print(f"rasmc-offboard fly: {exc}", file=sys.stderr)
+        return None, exit_codes.ERROR
+    log = FlightLog(flight_log, header)
+    notifier = SystemdNotifier.from_environment()
+    node = OffboardNode(opts, link, log, notifier)
+    line = StatusLine(enabled=not quiet)
+    since = time.monotonic()
+    shower = asyncio.ensure_future(_show_status(node, line, since))
+    code, problem = exit_codes.DONE, ""
+    try:
+        await _run_node(node)
+        code = exit_codes.for_outcome(node.outcome.reason, node.outcome.detail)
+    except NodeRefusal as exc:
+        log.event("refused", None, error=str(exc))
+        code = exit_codes.REFUSED
+        problem = str(exc)
+    except NodeError as exc:
+        log.event("error", None, error=str(exc))
+        code = exit_codes.ERROR
+        problem = str(exc)
+    finally:
+        shower.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await shower
+        line.show(*status_text(node, since), final=True)
+        await link.close()
+        result = summary(node, flight_log, tlog)
+        log.event("summary", None, **result)
+        log.close()
+        notifier.close()
+    if problem:
+        print(f"rasmc-offboard fly: {problem}", file=sys.stderr)
+    if node.client.status.heartbeats == 0:
+        return None, code
+    return result, code
+
+
+def run_fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | None, int]:
+    return asyncio.run(fly(opts, quiet))

@@ -1,0 +1,161 @@
+"""The ``--auto`` mission: arm, take off with the autopilot's own takeoff, enter the node's mode.
+
+Each step sends its request and is done only when the vehicle shows the result: the HEARTBEAT's
+mode or armed flag, the altitude. A COMMAND_ACK proves nothing on its own (real PX4 answered one
+DO_SET_MODE with ACCEPTED and then TEMPORARILY_REJECTED), so an unconfirmed step is asked again
+every ``retry_s`` and fails after ``timeout_s`` with the last answer in the message.
+
+The steps are evaluated on the control ticks with the telemetry's own time, so in lockstep every
+request lands on the same tick run after run and a flight repeats exactly.
+
+Sequences (``start_height_m``: the scenario's start above the ground):
+
+- PX4: arm -> [home position -> NAV_TAKEOFF to the start height, done in Hold at that height]
+  -> proof of life -> OFFBOARD.
+- ArduPilot: [GUIDED -> arm -> NAV_TAKEOFF, done at the height] -> GUIDED_NOGPS [-> arm].
+  ArduCopter takes off only in GUIDED and obeys attitude setpoints there too, so the node sends
+  none until GUIDED_NOGPS shows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from rasmc_offboard.core import modes
+from rasmc_offboard.onboard.autopilot_client import AutopilotClient
+
+TAKEOFF_MIN_HEIGHT_M = 0.3  # a scenario starting lower than this starts on the ground
+TAKEOFF_TOLERANCE_M = 0.25  # takeoff done within this of the start height ...
+TAKEOFF_SETTLED_MPS = 0.3  # ... and climbing slower than this
+PX4_TAKEOFF_TOLERANCE_M = 1.0
+TAKEOFF_SETTLE_S = 1.0  # ... for this long
+PROOF_OF_LIFE_S = 0.5  # PX4 accepts OFFBOARD while the last setpoint is younger than COM_OF_LOSS_T
+# The first request waits for a vehicle that is up but not yet ready (ArduCopter refuses GUIDED and
+# arming until its EKF uses GPS, about 40 s after boot on real SITL).
+FIRST_STEP_TIMEOUT_S = 90.0
+
+
+@dataclass
+class Step:
+    name: str
+    send: Callable[[], None]  # (re)send the request
+    done: Callable[[], bool]
+    timeout_s: float = 5.0
+    retry_s: float = 1.0
+    command: int | None = None  # whose last COMMAND_ACK a failure quotes
+    settle_s: float = 0.0  # ``done`` must hold this long without a break (a takeoff's overshoot passes)
+
+
+class Mission:
+    """A list of steps run one after the other on ticks; ``failure`` says why one timed out."""
+
+    def __init__(self, steps: list[Step]) -> None:
+        if steps:
+            steps[0].timeout_s = max(steps[0].timeout_s, FIRST_STEP_TIMEOUT_S)
+        self.steps = steps
+        self.index = 0
+        self.started_s: float | None = None
+        self.sent_s: float | None = None
+        self.done_since_s: float | None = None
+        self.failure: str | None = None
+        self.completed: list[tuple[str, float]] = []  # (step, telemetry time it was confirmed)
+
+    @property
+    def finished(self) -> bool:
+        return self.index >= len(self.steps) or self.failure is not None
+
+    @property
+    def current(self) -> str | None:
+        return None if self.finished else self.steps[self.index].name
+
+    def tick(self, now_s: float, client: AutopilotClient) -> str | None:
+        """Advance at telemetry time ``now_s``; the name of the step confirmed at this tick, if any."""
+        if self.finished:
+            return None
+        step = self.steps[self.index]
+        if self.started_s is None:
+            self.started_s = self.sent_s = now_s
+            step.send()
+            return None
+        if step.done():
+            if self.done_since_s is None:
+                self.done_since_s = now_s
+            if now_s - self.done_since_s >= step.settle_s:
+                self.completed.append((step.name, now_s))
+                self.index += 1
+                self.started_s = self.sent_s = self.done_since_s = None
+                return step.name
+            return None
+        self.done_since_s = None
+        if now_s - self.started_s >= step.timeout_s:
+            answer = f" (last COMMAND_ACK: {client.last_ack_name(step.command)})" if step.command is not None else ""
+            self.failure = f"{step.name}: not confirmed within {step.timeout_s:g} s{answer}"
+        elif self.sent_s is not None and now_s - self.sent_s >= step.retry_s:
+            self.sent_s = now_s
+            step.send()
+        return None
+
+
+def mode_step(client: AutopilotClient, name: str, timeout_s: float = 5.0) -> Step:
+    return Step(f"mode {name}", lambda: client.set_mode(name), lambda: client.status.mode == name,
+                timeout_s=timeout_s, command=mavlink.MAV_CMD_DO_SET_MODE)
+
+
+def arm_step(client: AutopilotClient) -> Step:
+    return Step("arm", lambda: client.send_command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0),
+                lambda: client.status.armed, command=mavlink.MAV_CMD_COMPONENT_ARM_DISARM)
+
+
+def auto_mission(client: AutopilotClient, autopilot: str, start_height_m: float,
+                 height_above_ground: Callable[[], float | None], climb_rate: Callable[[], float | None],
+                 streamed_s: Callable[[], float]) -> Mission:
+    """The steps for ``autopilot`` to reach the scenario's start and hand control to the node.
+
+    ``height_above_ground``/``climb_rate``: the vehicle's, from telemetry (None while unknown);
+    ``streamed_s``: how long the node's setpoint stream has run without a gap (PX4's proof of life).
+    """
+    takeoff = start_height_m >= TAKEOFF_MIN_HEIGHT_M
+    node_mode = modes.offboard_mode(autopilot)
+
+    def at_height() -> bool:
+        h, vz = height_above_ground(), climb_rate()
+        return h is not None and vz is not None and abs(h - start_height_m) <= TAKEOFF_TOLERANCE_M \
+            and abs(vz) <= TAKEOFF_SETTLED_MPS
+
+    def send_takeoff() -> None:
+        alt = start_height_m
+        if autopilot == "px4":  # PX4 reads param7 as AMSL
+            home = client.status.home_altitude_m
+            alt = home + start_height_m if home is not None else float("nan")
+        client.send_command(mavlink.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, float("nan"), float("nan"),
+                            float("nan"), alt)
+
+    seen: set[str] = set()
+
+    def px4_takeoff_done() -> bool:
+        """PX4 says so (AUTO.TAKEOFF, then Hold), near the height. Its local height drifts on the ground (about
+        1 m in 30 s on SIH) and its Hold wanders (0.6 m, with +-0.3 m/s), so height is checked loosely and the
+        climb rate not at all: the step's settle time lets an overshoot pass."""
+        seen.add(client.status.mode)
+        h = height_above_ground()
+        return "AUTO.TAKEOFF" in seen and client.status.mode == modes.hold_mode("px4") and h is not None \
+            and abs(h - start_height_m) <= PX4_TAKEOFF_TOLERANCE_M
+
+    takeoff_step = Step(f"takeoff to {start_height_m:g} m", send_takeoff,
+                        at_height if autopilot != "px4" else px4_takeoff_done,
+                        timeout_s=30.0, retry_s=5.0, command=mavlink.MAV_CMD_NAV_TAKEOFF, settle_s=TAKEOFF_SETTLE_S)
+    if autopilot == "px4":
+        steps = [arm_step(client)]
+        if takeoff:
+            steps += [Step("home position", lambda: client.request_message(mavlink.MAVLINK_MSG_ID_HOME_POSITION),
+                           lambda: client.status.home_altitude_m is not None), takeoff_step]
+        steps += [Step("proof of life", lambda: None, lambda: streamed_s() >= PROOF_OF_LIFE_S),
+                  mode_step(client, node_mode)]
+        return Mission(steps)
+    if takeoff:
+        return Mission([mode_step(client, modes.takeoff_mode(autopilot) or node_mode), arm_step(client), takeoff_step,
+                        mode_step(client, node_mode)])
+    return Mission([mode_step(client, node_mode), arm_step(client)])
