@@ -97,8 +97,53 @@ def _estimates(record: FlightRecord, names: tuple[str, ...], title: str, path: P
     return _save(fig, path, command)
 
 
+POSITION_AXES = ("x", "y", "z")
+ATTITUDE_AXES = ("phi", "theta", "psi", "p", "q", "r")  # Euler angles and body rates
+
+
+def estimate_groups(names: Sequence[str]) -> dict[str, list[str]]:
+    """Every estimate RASMC's drag and bounds figures leave out, one panel per kind and loop.
+
+    A panel holds one quantity (``eso``, ``pos_int``, ``vel_int``, ``rate_int``, ``dist``, ``eff``...)
+    for one loop, so its lines share a unit: position-loop estimates are m/s^2 (or N), attitude-loop
+    ones rad/s^2 (or N m).
+    """
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        if name in DRAG or name in BOUNDS:
+            continue
+        kind, _, axis = name.rpartition("_")
+        if axis in POSITION_AXES:
+            key = f"{kind} (position loop)"
+        elif axis in ATTITUDE_AXES:
+            key = f"{kind} (attitude loop)"
+        else:
+            key = name.split("_")[0]
+        groups.setdefault(key, []).append(name)
+    return groups
+
+
+def _other_estimates(record: FlightRecord, title: str, path: Path, command: str) -> Path | None:
+    groups = estimate_groups(list(record.estimates))
+    if not groups:
+        return None
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(groups), 1, figsize=(9, 1.9 * len(groups) + 0.6), sharex=True)
+    t = np.asarray(record.t)
+    for ax, (label, names) in zip(np.atleast_1d(axes), groups.items()):
+        for name in names:
+            ax.plot(t, record.estimates[name], lw=1.0, label=name)
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7, ncol=min(4, len(names)))
+    np.atleast_1d(axes)[0].set_title(title)
+    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+    return _save(fig, path, command)
+
+
 def write_figures(records: Sequence[FlightRecord], out_dir: str | Path, command: str = "") -> list[Path]:
-    """Position and attitude tracking, 3-D path, and (for adaptive controllers) the estimates."""
+    """Position and attitude tracking, 3-D path, RASMC's drag and bound estimates, and every controller's
+    other internal states (observers, integrators, fault estimates) from ``estimates()``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     head = records[0]
@@ -117,4 +162,8 @@ def write_figures(records: Sequence[FlightRecord], out_dir: str | Path, command:
                               out / f"{rec.controller}_{kind}_estimates.png", command)
             if made is not None:
                 paths.append(made)
+        made = _other_estimates(rec, f"{rec.controller} internal states: {tag}",
+                                out / f"{rec.controller}_estimates.png", command)
+        if made is not None:
+            paths.append(made)
     return paths

@@ -147,7 +147,10 @@ class LqrPosition:
         return target
 
     def estimates(self) -> dict[str, float]:
-        return {}
+        """The integrator's share of the commanded acceleration per axis (m/s^2, ``k_i int e``): under a
+        constant disturbance acceleration ``d`` it settles at ``-d``, LQR's counterpart of ADRC's ``eso_*``.
+        Zero on an axis whose integral weight is zero."""
+        return {f"pos_int_{n}": k[0] * i for n, k, i in zip(("x", "y", "z"), self.k, self.integral)}
 
 
 def _integrate(integral: float, error: float, dt: float, clipped: float, ki: float, limit: float) -> float:
@@ -184,4 +187,5 @@ class LqrAttitude:
                             self.torque_max)
 
     def estimates(self) -> dict[str, float]:
+        """None: the attitude law is static (its only state is the shared command filter's references)."""
         return {}
