@@ -213,6 +213,16 @@ MUTATIONS = [
               f"{E2E}::test_tuned_rasmc_tracks_paper_helix_within_bounds_over_mavlink")),
     Mutation("systemd: no restart after exit 2 (RestartPreventExitStatus=2)", "systemd/rasmc-offboard.service",
              "RestartPreventExitStatus=2\n", "", ("tests/test_systemd.py",)),
+    Mutation("controllers: ADRC's observer sees the measured attitude under the autopilot's loop",
+             "rasmc_offboard/core/controllers/factory.py",
+             'observe_measured_attitude=inner_loop == "autopilot"', "observe_measured_attitude=False",
+             ("tests/test_inner_loop.py",)),
+    Mutation("controllers: FT-RASMC lumps no inner-loop lag under the autopilot's loop",
+             "rasmc_offboard/core/controllers/factory.py",
+             'if inner_loop == "autopilot":\n            gains', 'if False:\n            gains',
+             ("tests/test_inner_loop.py",)),
+    Mutation("controllers: LQR reports its integrator", "rasmc_offboard/core/controllers/lqr.py",
+             "k[0] * i for n, k, i", "0.0 * i for n, k, i", ("tests/test_estimates.py",)),
 ]
 
 

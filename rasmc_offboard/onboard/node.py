@@ -177,7 +177,7 @@ class OffboardNode:
         prof = opts.profile
         self.client = AutopilotClient(link, opts.autopilot, prof.node.target_system, prof.node.target_component)
         self.target = (prof.node.target_system, prof.node.target_component)
-        self.ctrl = make_controller(opts.controller, prof)
+        self.ctrl = make_controller(opts.controller, prof, "own" if opts.setpoint == "actuator" else "autopilot")
         self.trajectory = make_trajectory(opts.scenario.trajectory)
         self.telemetry = TelemetryFilter()
         self.watchdog = TelemetryWatchdog(prof.safety.telemetry_timeout_s)

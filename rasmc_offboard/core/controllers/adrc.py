@@ -114,21 +114,45 @@ class AdrcPosition:
 
     AXES = ("x", "y", "z")
 
-    def __init__(self, gains: AdrcGains, gravity: float, limits: ThrustLimits, rate_hz: float) -> None:
+    def __init__(self, gains: AdrcGains, gravity: float, limits: ThrustLimits, rate_hz: float,
+                 observe_measured_attitude: bool = False) -> None:
         dt = 1.0 / rate_hz
         self.eso = [Eso(w, 1.0, dt) for w in gains.position_observer_bandwidth_rad_s]
         self.pd = [_Pd(w) for w in gains.position_bandwidth_rad_s]
         self.gravity = gravity
         self.limits = limits
         self.clock = LoopClock(rate_hz)
+        self.observe_measured_attitude = observe_measured_attitude
+        self._thrust_n: float | None = None
+        self._attitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def reset(self) -> None:
         self.clock.reset()
+        self._thrust_n = None
         for eso in self.eso:
             eso.reset()
 
+    def _hold_measured(self, st: VehicleState) -> None:
+        """Hold for the observers the specific thrust the vehicle got over the last period: the thrust
+        command along the *measured* attitude (mean of the period's two ends), not the commanded one.
+
+        When the autopilot flies the attitude, its lag (0.1-0.2 s on PX4 and ArduCopter) would
+        otherwise be estimated as a disturbance and cancelled through that same lag: a limit cycle.
+        """
+        if self._thrust_n is None:
+            return
+        mass = self.limits.mass_kg
+        before = specific_thrust(AttitudeTarget(self._thrust_n, *self._attitude), mass)
+        now = specific_thrust(AttitudeTarget(self._thrust_n, st.phi, st.theta, st.psi), mass)
+        ex, ey, ez = self.eso
+        ex.hold(0.5 * (before[0] + now[0]))
+        ey.hold(0.5 * (before[1] + now[1]))
+        ez.hold(0.5 * (before[2] + now[2]) - self.gravity)
+
     def update(self, t: float, st: VehicleState, ref: Reference) -> AttitudeTarget:
         dt = self.clock.step(t)
+        if self.observe_measured_attitude:
+            self._hold_measured(st)
         ex, ey, ez = self.eso
         ex.update(st.x, st.vx, dt)
         ey.update(st.y, st.vy, dt)
@@ -138,6 +162,9 @@ class AdrcPosition:
         uy = ref.ay + py.kp * (ref.y - ey.z1) + py.kd * (ref.vy - ey.z2) - ey.z3
         uz = self.gravity + ref.az + pz.kp * (ref.z - ez.z1) + pz.kd * (ref.vz - ez.z2) - ez.z3
         target = thrust_vector_to_attitude(ux, uy, uz, ref.psi, self.limits)
+        if self.observe_measured_attitude:
+            self._thrust_n, self._attitude = target.thrust_n, (st.phi, st.theta, st.psi)
+            return target
         sx, sy, sz = specific_thrust(target, self.limits.mass_kg)
         ex.hold(sx)
         ey.hold(sy)
