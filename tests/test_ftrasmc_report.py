@@ -36,3 +36,22 @@ def test_a_fault_plan_event_is_an_injected_fault_and_no_estimate_means_no_sectio
     record = run_offline(load_scenario("hover"), load_profile("f450"), "lqr", "f450").record
     assert motor_fault_estimates(record, injected_motor_faults(log)) == {}
     assert motor_fault_lines({}) == []
+
+
+def test_over_mavlink_the_estimate_reads_the_true_loss_against_the_thrust_calibration(tmp_path) -> None:
+    """The node's hover-thrust estimate takes up part of the collective loss in flight (0.37 -> 0.41);
+    read against it the estimate said motor 1 0.75 and the healthy motors 1.10. Against the
+    calibration before the fault it reads the loss the bridge injected."""
+    from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
+    from rasmc_offboard.onboard import exit_codes
+
+    result, code = run_sitl(SitlOptions(scenario="motor_loss_30", controller="ftrasmc", plant="f450", config="f450",
+                                        instance=159, setpoint="actuator", out_dir=tmp_path))
+    assert code == exit_codes.DONE, result["outcome"]
+    (fault,) = result["motor_faults"]["faults"]
+    assert fault["named_motor"] == 1
+    assert abs(fault["estimate"] - 0.7) < 0.035, fault
+    assert fault["healthy_min"] > 0.93, fault
+    final = result["motor_faults"]["final"]
+    assert all(0.95 < final[m] < 1.05 for m in ("m2", "m3", "m4")), final  # uncorrected: 1.10 each
+    assert fault["within_tolerance_after_s"] is not None and fault["within_tolerance_after_s"] < 2.0, fault

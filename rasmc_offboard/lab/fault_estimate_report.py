@@ -6,6 +6,13 @@ bridge injects them) and from the fault plan's ``fired`` events (PX4's motor_off
 For each: which motor the estimate names (the lowest after the onset), how much it reads, and how
 soon it was seen (first crossing of half the injected loss) and settled (within ``TOLERANCE`` of it
 from then on).
+
+Over MAVLink the node turns newtons into the autopilot's normalised thrust with its hover-thrust
+estimate ``h`` (``onboard/hover_thrust.py``), which keeps learning in flight as PX4's own does. A
+motor loss raises ``h``: the vehicle then gets ``h(t) / h_ref`` times the thrust the controller
+commanded, and the controller's estimate reads ``eta_i h(t) / h_ref`` (a 30 % loss on motor 1 read
+0.75 and the healthy motors 1.10). The estimate is reported against the thrust calibration before
+the first fault: ``eta_i = eta_hat_i h_ref / h(t)``, ``h_ref`` the hover estimate just before it.
 """
 
 from __future__ import annotations
@@ -55,7 +62,7 @@ def motor_fault_estimates(record: FlightRecord, injected: list[dict[str, Any]]) 
     if "eff_m1" not in record.estimates or not record.t:
         return {}
     t = np.asarray(record.t)
-    eff = {m: np.asarray(record.estimates[f"eff_m{m}"]) for m in MOTORS}
+    eff = {m: np.asarray(record.estimates[f"eff_m{m}"]) * thrust_calibration(record, injected) for m in MOTORS}
     last = t >= t[-1] - 1.0
     out: dict[str, Any] = {"final": {f"m{m}": float(np.median(eff[m][last])) for m in MOTORS}, "faults": []}
     for fault in injected:
@@ -79,6 +86,19 @@ def motor_fault_estimates(record: FlightRecord, injected: list[dict[str, Any]]) 
         row["healthy_min"] = float(min(eff[m][window].min() for m in healthy))
         out["faults"].append(row)
     return out
+
+
+def thrust_calibration(record: FlightRecord, injected: list[dict[str, Any]]) -> np.ndarray | float:
+    """``h_ref / h(t)``: how much of the commanded thrust the node's hover-thrust estimate took back
+    since before the first fault (1.0 offline, where there is no such estimate)."""
+    hover = record.estimates.get("hover_thrust")
+    if not hover:
+        return 1.0
+    t, h = np.asarray(record.t), np.asarray(hover)
+    onsets = [f["t_s"] for f in injected if f["t_s"] is not None]
+    before = t < min(onsets) if onsets else np.zeros_like(t, dtype=bool)
+    h_ref = float(h[before][-1]) if before.any() else float(h[0])
+    return h_ref / h
 
 
 def motor_fault_lines(summary: dict[str, Any]) -> list[str]:

@@ -28,6 +28,8 @@ def record_from_log(log: LogContents) -> FlightRecord:
         rec.torques_nm.append(tuple(row["torques"]))
         for name, value in row.get("estimates", {}).items():
             rec.estimates.setdefault(name, []).append(value)
+        if row.get("hover_thrust") is not None:
+            rec.estimates.setdefault("hover_thrust", []).append(row["hover_thrust"])
     return rec
 
 
