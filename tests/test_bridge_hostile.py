@@ -133,8 +133,12 @@ def bad_values(injected: Counter):
 
 
 def control_steps(flight) -> list[dict]:
-    """What the node flew: every control step it logged, without its link counters."""
-    return [{k: v for k, v in step.items() if k != "link"} for step in flight.log.steps]
+    """What the node flew: every control step it logged, without its link counters, up to the end of
+    braking. The braking steps after the hand-back request are left out: how many there are before the
+    autopilot's mode change shows depends on wall-clock timing (one more or fewer under load)."""
+    steps = [{k: v for k, v in step.items() if k != "link"} for step in flight.log.steps]
+    braking = [i for i, step in enumerate(steps) if step.get("stopping")]
+    return steps[:braking[0] + 1] if braking else steps
 
 
 def setpoints_sent(flight) -> set[tuple[float, ...]]:
