@@ -223,6 +223,10 @@ MUTATIONS = [
              ("tests/test_inner_loop.py",)),
     Mutation("controllers: LQR reports its integrator", "rasmc_offboard/core/controllers/lqr.py",
              "k[0] * i for n, k, i", "0.0 * i for n, k, i", ("tests/test_estimates.py",)),
+    Mutation("controllers: the position loop is slowed to the autopilot's attitude response",
+             "rasmc_offboard/core/controllers/base.py",
+             "r = inner_loop_scale(self.position.horizontal_velocity_gain(), response_s)", "r = 1.0",
+             ("tests/test_inner_loop.py",)),
 ]
 
 

@@ -16,8 +16,10 @@ from pathlib import Path
 
 import pytest
 
+from rasmc_offboard.core.controllers.base import INNER_LOOP_PHASE_BUDGET_RAD, inner_loop_scale
 from rasmc_offboard.core.controllers.factory import make_controller
 from rasmc_offboard.core.profile import load_profile
+from rasmc_offboard.core.types import Reference, VehicleState
 from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
 from rasmc_offboard.onboard import exit_codes
 from rasmc_offboard.onboard.flight_log import read_flight_log
@@ -48,3 +50,51 @@ def test_observer_controllers_fly_a_motor_fault_on_attitude_setpoints_without_a_
     for axis in (6, 7):  # the vehicle's own roll and pitch, after the fault's transient
         swing = max(s["state"][axis] for s in steps) - min(s["state"][axis] for s in steps)
         assert swing < 0.4, (axis, swing)  # measured 0.05-0.30 rad; the guard ends a flight at 0.5
+
+
+# --- the position loop fitted to the autopilot's attitude response -----------------------------------
+
+def test_the_inner_loop_rule_slows_only_what_would_lose_too_much_phase() -> None:
+    assert inner_loop_scale(4.0, 0.2) == 1.0  # 0.8 rad: within the budget
+    assert inner_loop_scale(5.625, 0.22) == pytest.approx(INNER_LOOP_PHASE_BUDGET_RAD / (5.625 * 0.22))
+    assert inner_loop_scale(5.0, float("nan")) == 1.0 and inner_loop_scale(5.0, 0.0) == 1.0
+
+
+@pytest.mark.parametrize("name", ["rasmc", "ftrasmc", "adrc", "lqr", "pid"])
+def test_slowing_scales_the_horizontal_velocity_gain_and_leaves_the_vertical_alone(name: str) -> None:
+    ctrl = make_controller(name, F450, "autopilot")
+    before = ctrl.position.horizontal_velocity_gain()
+    hover = VehicleState(z=2.0)
+    climb = Reference(z=2.5)
+    thrust_before = ctrl.position.update(0.0, hover, climb).thrust_n
+    ctrl.reset()
+    r = ctrl.fit_inner_loop(2.0 * INNER_LOOP_PHASE_BUDGET_RAD / before)
+    assert r == pytest.approx(0.5)
+    assert ctrl.position.horizontal_velocity_gain() == pytest.approx(0.5 * before)
+    assert ctrl.position.update(0.0, hover, climb).thrust_n == pytest.approx(thrust_before)  # z untouched
+    assert ctrl.fit_inner_loop(0.5 * INNER_LOOP_PHASE_BUDGET_RAD / before) == 1.0  # never speeds up
+
+
+def test_lqr_slowed_in_flight_keeps_its_integrators_share_of_the_command() -> None:
+    ctrl = make_controller("lqr", F450, "autopilot")
+    pos = ctrl.position
+    state = VehicleState(x=-0.1, z=2.0)
+    for k in range(200):  # an integral builds up against a steady 0.1 m offset
+        target = pos.update(0.02 * k, state, Reference(z=2.0))
+    share = pos.estimates()["pos_int_x"]
+    assert share > 0.05
+    pos.slow_horizontal(0.6)
+    assert pos.estimates()["pos_int_x"] == pytest.approx(share)
+    assert target.roll == pytest.approx(pos.update(4.0, state, Reference(z=2.0)).roll, abs=0.05)
+
+
+@pytest.mark.parametrize(("controller", "instance"), [("lqr", 341), ("ftrasmc", 342)])
+def test_on_px4s_attitude_loop_the_circle_flies_without_a_limit_cycle(tmp_path: Path, controller: str,
+                                                                      instance: int) -> None:
+    """Before the fit both rang at 0.5 Hz (0.69 and 1.01 rad peak to peak) and the guard ended the flight."""
+    result, code = run_sitl(SitlOptions(scenario="prototype_circle", controller=controller, plant="f450",
+                                        config="f450", instance=instance, setpoint="attitude", out_dir=tmp_path))
+    assert code == exit_codes.DONE, result["outcome"]
+    fits = [e for e in result["events"] if e.get("event") == "position_loop_fit"]
+    assert fits[0]["source"].startswith("autopilot parameters") and fits[0]["scale"] < 1.0
+    assert result["phases"]["tracking"]["pos_err_rms_m"] < 0.06, result["phases"]["tracking"]

@@ -89,7 +89,10 @@ STOP_TIME_CONSTANT_S = 1.0
 STOP_MIN_S = 3.0
 STOP_MAX_S = 10.0
 REST_SPEED_MPS = 0.2
-RESPONSE_FIT_S = 6.0  # fit the autopilot's attitude response on the first seconds in control
+RESPONSE_FIT_S = 2.5  # fit the autopilot's attitude response on the first seconds in control
+# The pure delay the attitude parameters do not show, identified on the real autopilots' SITL
+# (docs/real-sitl-results.md): PX4 SIH 0.10 s, ArduCopter 0.02 s. The in-flight fit refines it.
+UNSEEN_ATTITUDE_DELAY_S = {"px4": 0.10, "ardupilot": 0.02}
 MISSION_WALL_TIMEOUT_S = 120.0  # takeoff and mode changes in real time, on top of the connect timeout
 ATTITUDE_TC_WARN_S = 0.1  # an attitude response slower than this lags the position loop noticeably
 GRACE_AFTER_OVERRIDE_S = 1.0
@@ -476,6 +479,12 @@ class OffboardNode:
                                                     {"fitted": False, "why": "too little excitation"}))
         if fitted is not None:
             self._warn_if_slow(fitted)
+            self._fit_position_loop(tau, fitted.lag_s + fitted.delay_s, "identified in flight")
+
+    def _fit_position_loop(self, tau: float | None, response_s: float, source: str) -> None:
+        """Slow the horizontal position loop to the autopilot's attitude response (never speeds it up)."""
+        r = self.ctrl.fit_inner_loop(response_s)
+        self.log.event("position_loop_fit", tau, response_s=response_s, source=source, scale=r)
 
     def _warn_if_slow(self, response: AttitudeResponse) -> None:
         if response.effective_s > ATTITUDE_TC_WARN_S:
@@ -697,6 +706,9 @@ class OffboardNode:
                        attitude_time_constant_s=attitude_tc, **values)
         if attitude_tc is not None:
             self._warn_if_slow(AttitudeResponse(attitude_tc, 0.0))
+            if self.opts.setpoint == "attitude":
+                delay = UNSEEN_ATTITUDE_DELAY_S[self.opts.autopilot]
+                self._fit_position_loop(None, attitude_tc + delay, f"autopilot parameters + {delay:.2f} s delay")
 
     async def preflight_timeout(self) -> None:
         """``--auto``: a mission whose ticks stopped (no telemetry) must not leave the node waiting for ever."""

@@ -171,6 +171,13 @@ class AdrcPosition:
         ez.hold(sz - self.gravity)
         return target
 
+    def horizontal_velocity_gain(self) -> float:
+        return max(self.pd[0].kd, self.pd[1].kd)
+
+    def slow_horizontal(self, r: float) -> None:
+        for pd in self.pd[:2]:  # the observers keep their bandwidth: they see the measured attitude
+            pd.kp, pd.kd = pd.kp * r * r, pd.kd * r
+
     def estimates(self) -> dict[str, float]:
         return {f"eso_{n}": e.z3 for n, e in zip(self.AXES, self.eso)}
 

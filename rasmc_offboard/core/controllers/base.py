@@ -30,6 +30,15 @@ class PositionLoop(Protocol):
 
     def estimates(self) -> dict[str, float]: ...
 
+    def horizontal_velocity_gain(self) -> float:
+        """The loop's feedback gain on the horizontal velocity error (1/s): about its crossover."""
+        ...
+
+    def slow_horizontal(self, r: float) -> None:
+        """Make the horizontal closed loop ``r`` times as fast (0 < r <= 1): every feedback gain on
+        ``e^(n)`` times ``r^(order - n)``, integrator states kept so the output does not jump."""
+        ...
+
 
 class AttitudeLoop(Protocol):
     def reset(self) -> None: ...
@@ -53,6 +62,29 @@ class DualLoop:
 
     def estimates(self) -> dict[str, float]:
         return {**self.position.estimates(), **self.attitude.estimates()}
+
+    def fit_inner_loop(self, response_s: float) -> float:
+        """Slow the horizontal position loop to the autopilot's attitude response (lag plus delay);
+        returns the factor applied (1.0: already slow enough). See ``inner_loop_scale``."""
+        r = inner_loop_scale(self.position.horizontal_velocity_gain(), response_s)
+        if r < 1.0:
+            self.position.slow_horizontal(r)
+        return r
+
+
+# A position loop over an inner loop that answers ``tau`` late loses about ``w tau`` of phase at its
+# crossover ``w`` (which is about its velocity gain). Flown on the bridge's PX4 personality (0.12 s
+# lag + 0.10 s delay, as identified on real PX4 SIH) on the 1 m/s circle: LQR with w tau = 1.24 and
+# FT-RASMC with 1.54 ring at 0.5-0.8 Hz until the oscillation guard; at 0.99 and 1.10 they fly.
+INNER_LOOP_PHASE_BUDGET_RAD = 1.0
+
+
+def inner_loop_scale(velocity_gain: float, response_s: float) -> float:
+    """The factor ``r <= 1`` that keeps ``r * velocity_gain * response_s`` within the phase budget."""
+    product = velocity_gain * response_s
+    if not (math.isfinite(product) and product > INNER_LOOP_PHASE_BUDGET_RAD):
+        return 1.0
+    return INNER_LOOP_PHASE_BUDGET_RAD / product
 
 
 def control_input(target: AttitudeTarget, torques: BodyTorques) -> ControlInput:

@@ -228,6 +228,14 @@ class FtRasmcPosition:
     def vertical_disturbance_mps2(self) -> float:
         return self.axes[2].observer.z3
 
+    def horizontal_velocity_gain(self) -> float:
+        """``c + h`` on the paper's surface (the braking parabola beyond the knee is slower still)."""
+        return max(a.c + a.gain for a in self.axes[:2])
+
+    def slow_horizontal(self, r: float) -> None:
+        for axis in self.axes[:2]:  # the observers keep their bandwidth: they see the measured attitude
+            axis.c, axis.gain, axis.b = axis.c * r, axis.gain * r, axis.b / r  # b / r: sigma / b times r too
+
     def estimates(self) -> dict[str, float]:
         out = {f"k{n}": a.kappa_hat * self.mass for n, a in zip(self.AXES, self.axes)}
         out.update({f"sigma_{n}": a.sigma_hat for n, a in zip(self.AXES, self.axes)})

@@ -146,6 +146,16 @@ class LqrPosition:
                          _integrate(iz, ez, dt, uz - sz, kiz, lim)]
         return target
 
+    def horizontal_velocity_gain(self) -> float:
+        return max(self.k[0][2], self.k[1][2])
+
+    def slow_horizontal(self, r: float) -> None:
+        for i in (0, 1):
+            ki, kp, kd = self.k[i]
+            self.k[i] = (ki * r**3, kp * r * r, kd * r)
+            if ki > 0.0:
+                self.integral[i] /= r**3  # the same k_i * integral: no step in the command
+
     def estimates(self) -> dict[str, float]:
         """The integrator's share of the commanded acceleration per axis (m/s^2, ``k_i int e``): under a
         constant disturbance acceleration ``d`` it settles at ``-d``, LQR's counterpart of ADRC's ``eso_*``.

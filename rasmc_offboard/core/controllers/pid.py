@@ -248,5 +248,16 @@ class PidPosition:
         self.integral = [ix + kix * ex * dt, iy + kiy * ey * dt, clamp(iz + kiz * ez * dt, -g, g)]
         return target
 
+    def horizontal_velocity_gain(self) -> float:
+        return max(self.kv[0], self.kv[1])
+
+    def slow_horizontal(self, r: float) -> None:
+        """Position P and velocity P times ``r``, velocity I times ``r^2`` (the integral is already in
+        m/s^2, so it carries over); PX4's anti-windup gain follows the velocity P."""
+        self.kp = (self.kp[0] * r, self.kp[1] * r, self.kp[2])
+        self.kv = (self.kv[0] * r, self.kv[1] * r, self.kv[2])
+        self.ki = (self.ki[0] * r * r, self.ki[1] * r * r, self.ki[2])
+        self.arw = tuple(2.0 / k if k > 0.0 else 0.0 for k in self.kv[:2])
+
     def estimates(self) -> dict[str, float]:
         return {f"vel_int_{n}": v for n, v in zip(self.AXES, self.integral)}

@@ -143,6 +143,15 @@ class RasmcPosition:
         self.surface = [sx, sy, sz]
         return target
 
+    def horizontal_velocity_gain(self) -> float:
+        """``c + h``: ``u = c e' + h (e' + c e)``. The switching term ``sigma_hat tanh(s/b)`` adds up to
+        ``sigma_max / b`` more; slowing widens ``b`` by the same factor, but the paper's bound only grows."""
+        return max(a.c + a.gain for a in self.axes[:2])
+
+    def slow_horizontal(self, r: float) -> None:
+        for axis in self.axes[:2]:
+            axis.c, axis.gain, axis.b = axis.c * r, axis.gain * r, axis.b / r  # b / r: sigma / b times r too
+
     def estimates(self) -> dict[str, float]:
         out = {f"k{n}": a.k_hat for n, a in zip(self.AXES, self.axes)}
         out.update({f"sigma_{n}": a.sigma_hat for n, a in zip(self.AXES, self.axes)})
