@@ -232,6 +232,39 @@ def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
+def cmd_tune(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from pathlib import Path
+
+    from rasmc_offboard.core.progress import progress_bar
+    from rasmc_offboard.lab.tune import (
+        OBJECTIVE,
+        TuneSpec,
+        parse_param,
+        results_table,
+        run_tune,
+        tuned_profile_text,
+        write_tuned_profile,
+    )
+
+    spec = TuneSpec(args.controller, args.config, tuple(args.scenario), tuple(parse_param(p) for p in args.param),
+                    args.plant, args.seed)
+    results, wall = run_tune(spec, args.samples, executor=args.executor, workers=args.workers,
+                             scheduler=args.scheduler, progress=progress_bar(f"tune {args.controller}"))
+    best, start = results[0], next(r for r in results if r["candidate"] == 0)
+    print(f"objective: {OBJECTIVE}")
+    print(results_table(results, spec.params))
+    print(f"best: candidate {best['candidate']}, objective {best['objective']:.4f} m "
+          f"(the profile's own gains: {start['objective']:.4f} m); {args.samples} candidates in {wall:.1f} s")
+    if args.write:
+        name = args.name or Path(args.write).stem
+        write_tuned_profile(Path(args.write), tuned_profile_text(spec, best, name, _command_line(argv), args.samples))
+        print(f"profile: {args.write}")
+    _write_json(args.json, _clean({"objective": OBJECTIVE, "controller": spec.controller, "profile": spec.profile,
+                                   "scenarios": list(spec.scenarios), "seed": spec.seed, "samples": args.samples,
+                                   "wall_s": wall, "best": best, "start": start, "results": results}))
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rasmc_offboard.lab.bench import run_benchmarks
 
@@ -339,6 +372,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE", help="write summary, worst cases and every run here")
     p.add_argument("--out", metavar="DIR", help="write campaign.md and histograms here (--only-run: the run's figures)")
     p.set_defaults(func=cmd_campaign)
+
+    p = sub.add_parser("tune", help="seeded gain search for one controller over scenarios (offline); "
+                                    "writes a profile that records the command")
+    p.add_argument("--controller", choices=CONTROLLERS, required=True)
+    p.add_argument("--config", required=True, help="the profile to start from (name or YAML): candidate 0")
+    p.add_argument("--scenario", action="append", required=True, metavar="SCENARIO",
+                   help="a scenario to score on (repeat for a set)")
+    p.add_argument("--param", action="append", required=True, metavar="KEY=LOW:HIGH",
+                   help="a gain under controllers.<controller> and its log-uniform range, e.g. position.c=1:4 "
+                        "(every axis) or position.c[2]=1:4 (repeat for each)")
+    p.add_argument("--samples", type=int, default=64, metavar="N", help="candidates, the profile's own first "
+                                                                        "(the budget; default 64)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="candidate i draws from default_rng([S, i])")
+    p.add_argument("--plant", choices=("paper", "f450"), help="plant to fly (default: each scenario's)")
+    p.add_argument("--workers", type=int, metavar="W", help="processes (default: every core)")
+    p.add_argument("--executor", choices=("local", "dask", "ray"), default="local",
+                   help="local: processes on this machine; dask: a Dask cluster (ray: refused, see the message)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="dask only: an existing scheduler (default: a LocalCluster)")
+    p.add_argument("--write", metavar="FILE", help="write the best gains as a profile (base: --config) here")
+    p.add_argument("--name", help="the written profile's name (default: the file's stem)")
+    p.add_argument("--json", metavar="FILE", help="write every candidate's values and scores here")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("bench", help="measure speed (a benchmark, not a test): each figure beside its goal")
     p.add_argument("--json", metavar="FILE", help="write every number (and the goals) here")

@@ -49,8 +49,7 @@ import math
 import operator
 import os
 import time
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -63,14 +62,9 @@ from rasmc_offboard.core.safety import Geofence, geofence_breach
 from rasmc_offboard.core.scenario import ALL_INPUTS, ActuatorFault, Disturbance, Gust, MotorFault, Scenario, Signal
 from rasmc_offboard.core.types import VehicleState
 from rasmc_offboard.lab import metrics
+from rasmc_offboard.lab.executors import chunks_of, map_chunks
 from rasmc_offboard.lab.flight_record import FlightRecord
 from rasmc_offboard.lab.offline import Progress, run_offline, steps_per
-
-EXECUTORS = ("local", "dask", "ray")
-RAY_REFUSAL = ("--executor ray is not supported here: campaigns run on Dask (dask.distributed), which attaches "
-               "to an existing cluster with --executor dask --scheduler ADDRESS; Ray would add a second runtime "
-               "(GCS server, raylets, object store) to install, secure and test for the same map of pure-Python "
-               "tasks (rasmc_offboard/lab/campaign.py)")
 
 # Success criterion.
 ERROR_MAX_M = 0.3  # paper Sec. 4.2: the safety threshold of its motor-loss test
@@ -393,68 +387,16 @@ def run_chunk(spec: CampaignSpec, indices: Sequence[int]) -> list[dict[str, Any]
     return out
 
 
-def _chunks(indices: Sequence[int], workers: int) -> list[list[int]]:
-    """About 32 chunks per worker: small enough that the last ones finish together, large enough to amortise."""
-    size = max(1, math.ceil(len(indices) / (32 * workers)))
-    return [list(indices[i:i + size]) for i in range(0, len(indices), size)]
-
-
-def _local(spec: CampaignSpec, chunks: list[list[int]], workers: int, done: Callable[[int], None]
-           ) -> list[dict[str, Any]]:
-    results: list[dict[str, Any]] = []
-    if workers == 1:  # in process: nothing to gain from a pool, and it is the reference the others must match
-        for chunk in chunks:
-            results.extend(run_chunk(spec, chunk))
-            done(len(chunk))
-        return results
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(run_chunk, spec, chunk): len(chunk) for chunk in chunks}
-        for future in as_completed(futures):
-            results.extend(future.result())
-            done(futures[future])
-    return results
-
-
-def _dask(spec: CampaignSpec, chunks: list[list[int]], workers: int, scheduler: str | None,
-          done: Callable[[int], None]) -> list[dict[str, Any]]:
-    import logging
-
-    from dask.distributed import Client, LocalCluster
-    from dask.distributed import as_completed as dask_completed
-
-    cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR)
-    client = Client(cluster if cluster is not None else scheduler)
-    try:
-        futures = client.map(run_chunk, [spec] * len(chunks), chunks, pure=False)
-        sizes = {f.key: len(c) for f, c in zip(futures, chunks, strict=True)}
-        results: list[dict[str, Any]] = []
-        for future in dask_completed(futures):
-            results.extend(future.result())
-            done(sizes[future.key])
-        return results
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-
-
 def run_campaign(spec: CampaignSpec, runs: int | Sequence[int], *, executor: str = "local",
                  workers: int | None = None, scheduler: str | None = None,
                  progress: Progress | None = None) -> tuple[list[dict[str, Any]], float]:
     """Fly runs ``0..runs-1`` (or the given indices); returns the results in run, controller order
     and the wall time. ``workers`` defaults to every core (``os.cpu_count()``)."""
-    if executor == "ray":
-        raise InputError(RAY_REFUSAL)
-    if executor not in EXECUTORS:
-        raise InputError(f"unknown executor '{executor}'; expected local or dask")
     indices = list(range(runs)) if isinstance(runs, int) else list(runs)
     if not indices:
         raise InputError("a campaign needs at least one run")
     workers = workers or os.cpu_count() or 1
-    chunks = _chunks(indices, workers)
+    chunks = chunks_of(indices, workers)
     finished = 0
 
     def done(n: int) -> None:
@@ -464,10 +406,7 @@ def run_campaign(spec: CampaignSpec, runs: int | Sequence[int], *, executor: str
             progress(finished / len(indices))
 
     started = time.perf_counter()
-    if executor == "local":
-        results = _local(spec, chunks, min(workers, len(chunks)), done)
-    else:
-        results = _dask(spec, chunks, workers, scheduler, done)
+    results = map_chunks(run_chunk, spec, chunks, executor, workers, scheduler, done)
     order = {c: i for i, c in enumerate(spec.controllers)}
     results.sort(key=lambda r: (r["run"], order[r["controller"]]))
     return results, time.perf_counter() - started

@@ -21,7 +21,6 @@ from rasmc_offboard.core.config import InputError
 from rasmc_offboard.lab.campaign import (
     ERROR_MAX_M,
     GROUND_Z_M,
-    RAY_REFUSAL,
     TILT_MAX_RAD,
     CampaignSpec,
     draw_run,
@@ -30,6 +29,7 @@ from rasmc_offboard.lab.campaign import (
     summarise,
     worst,
 )
+from rasmc_offboard.lab.executors import RAY_REFUSAL
 from rasmc_offboard.lab.experiment import metrics_table, prepare
 
 CRITERION = (f"success = no crash (state finite, tilt <= {math.degrees(TILT_MAX_RAD):.0f} deg, z >= {GROUND_Z_M:g} m), "
