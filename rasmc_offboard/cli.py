@@ -256,8 +256,11 @@ def cmd_tune(args: argparse.Namespace, argv: Sequence[str]) -> int:
     print(f"best: candidate {best['candidate']}, objective {best['objective']:.4f} m "
           f"(the profile's own gains: {start['objective']:.4f} m); {args.samples} candidates in {wall:.1f} s")
     if args.write:
-        name = args.name or Path(args.write).stem
-        write_tuned_profile(Path(args.write), tuned_profile_text(spec, best, name, _command_line(argv), args.samples))
+        path = Path(args.write)
+        existing = path.read_text() if path.is_file() else None
+        text = tuned_profile_text(spec, best, start, args.name or path.stem, _command_line(argv), args.samples,
+                                  existing)
+        write_tuned_profile(path, text)
         print(f"profile: {args.write}")
     _write_json(args.json, _clean({"objective": OBJECTIVE, "controller": spec.controller, "profile": spec.profile,
                                    "scenarios": list(spec.scenarios), "seed": spec.seed, "samples": args.samples,
@@ -390,7 +393,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--executor", choices=("local", "dask", "ray"), default="local",
                    help="local: processes on this machine; dask: a Dask cluster (ray: refused, see the message)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="dask only: an existing scheduler (default: a LocalCluster)")
-    p.add_argument("--write", metavar="FILE", help="write the best gains as a profile (base: --config) here")
+    p.add_argument("--write", metavar="FILE", help="write the best gains as a profile (base: --config) here; a file "
+                                                   "tune wrote before keeps its other controllers")
     p.add_argument("--name", help="the written profile's name (default: the file's stem)")
     p.add_argument("--json", metavar="FILE", help="write every candidate's values and scores here")
     p.set_defaults(func=cmd_tune)

@@ -33,7 +33,8 @@ def step(tmp_path_factory: pytest.TempPathFactory) -> str:
         "name": "step", "description": "0.5 m step", "plant": "f450", "duration_s": 4.0,
         "trajectory": {"kind": "hover", "center_m": [0.0, 0.0, 2.5]},
         "initial": {"position_m": [0.5, 0.0, 2.5]},
-        "phases": [{"name": "approach", "start_s": 0.0, "end_s": 2.0}, {"name": "hold", "start_s": 2.0, "end_s": 4.0}]}))
+        "phases": [{"name": "approach", "start_s": 0.0, "end_s": 2.0},
+                   {"name": "hold", "start_s": 2.0, "end_s": 4.0}]}))
     return str(path)
 
 
@@ -52,7 +53,7 @@ def test_params_parse_and_bad_ones_say_what_is_expected() -> None:
 
 
 def test_an_unknown_gain_is_refused_with_the_controllers_gains(step: str) -> None:
-    with pytest.raises(InputError, match="has no gain 'position.c'.*position_q_error"):
+    with pytest.raises(InputError, match=r"has no gain 'position\.c'.*position_q_error"):
         TuneSpec("lqr", "f450", (step,), (parse_param("position.c=1:4"),))
     with pytest.raises(InputError, match="not a vector"):
         TuneSpec("lqr", "f450", (step,), (parse_param("position_r[0]=1:4"),))
@@ -93,7 +94,8 @@ def test_tune_writes_a_profile_that_loads_flies_and_records_its_command(step: st
     printed = capsys.readouterr().out
     assert "objective: mean over every phase" in printed and "best: candidate" in printed
     text = out.read_text()
-    assert text.startswith("# Tuned by: rasmc-offboard tune --controller lqr --config f450")
+    assert text.startswith("# Tuned by rasmc-offboard tune. Objective: mean over every phase")
+    assert "# lqr: rasmc-offboard tune --controller lqr --config f450" in text
     tuned = load_profile(str(out))
     summary = json.loads(data.read_text())
     best = summary["best"]
@@ -107,3 +109,21 @@ def test_tune_with_a_bad_param_exits_2_with_one_line(step: str, capsys: pytest.C
     assert main(["tune", "--controller", "lqr", "--config", "f450", "--scenario", step, "--param", "nope"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("rasmc-offboard tune: --param 'nope'")
+
+
+def test_a_second_controller_joins_the_profile_the_first_one_wrote(step: str, tmp_path: Path) -> None:
+    out = tmp_path / "f450_step.yaml"
+    common = ["--config", "f450", "--scenario", step, "--samples", "2", "--workers", "1", "--write", str(out)]
+    assert main(["tune", "--controller", "lqr", "--param", "position_q_error=10:100", *common]) == 0
+    assert main(["tune", "--controller", "adrc", "--param", "position_bandwidth_rad_s=1.5:3", *common]) == 0
+    assert main(["tune", "--controller", "lqr", "--param", "position_q_rate=4:30", *common]) == 0  # replaces its own
+    text = out.read_text()
+    assert [line.split(":")[0] for line in text.splitlines() if line.startswith("# ") and ": rasmc" in line] == \
+        ["# adrc", "# lqr"]
+    assert "position_q_rate=4:30" in text and "position_q_error=10:100" not in text
+    assert set(yaml.safe_load(text)["controllers"]) == {"lqr", "adrc"}
+    load_profile(str(out))
+    other = ["tune", "--controller", "pid", "--config", "paper", "--scenario", step, "--param",
+             "position.velocity_p=1:3", "--samples", "1", "--workers", "1", "--write", str(out)]
+    assert main(other) == 2  # another base: refused, the file kept
+    assert out.read_text() == text

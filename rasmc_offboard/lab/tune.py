@@ -218,18 +218,27 @@ def results_table(results: Sequence[dict[str, Any]], params: Sequence[TuneParam]
     return "\n".join(lines)
 
 
-def tuned_profile_text(spec: TuneSpec, best: dict[str, Any], name: str, command: str, samples: int) -> str:
-    """A profile on ``base: <profile>`` with the best candidate's gains and how they were found."""
+def tuned_profile_text(spec: TuneSpec, best: dict[str, Any], start: dict[str, Any], name: str, command: str,
+                       samples: int, existing: str | None = None) -> str:
+    """A profile on ``base: <profile>`` with the best candidate's gains and a comment line saying how
+    they were found. ``existing``: a profile this command wrote before (for another controller, same
+    base), whose other controllers and their lines are kept, so one profile can hold every controller's
+    search."""
     plant = spec.plant or "each scenario's own"
-    header = [
-        f"# Tuned by: {command}",
-        f"# Objective: {OBJECTIVE}.",
-        f"# Scenarios: {', '.join(spec.scenarios)}; plant: {plant}; "
-        f"{samples} candidates, seed {spec.seed}.",
-        f"# Best: candidate {best['candidate']}, objective {best['objective']:.4f} m.",
-    ]
-    body = {"base": spec.profile, "name": name,
-            "controllers": {spec.controller: candidate_gains(spec, best["values"])}}
+    mine = (f"# {spec.controller}: {command} | scenarios {', '.join(spec.scenarios)}; plant {plant}; {samples} "
+            f"candidates, seed {spec.seed}; best candidate {best['candidate']}, objective {best['objective']:.4f} m "
+            f"(the base profile's gains: {start['objective']:.4f} m)")
+    lines, body = [], {"base": spec.profile, "name": name, "controllers": {}}
+    if existing is not None:
+        old = yaml.safe_load(existing) or {}
+        if old.get("base") != spec.profile:
+            raise InputError(f"--write: the file's profile is based on '{old.get('base')}', not '{spec.profile}'; "
+                             "write to another file")
+        body["controllers"] = old.get("controllers", {})
+        lines = [line for line in existing.splitlines()
+                 if line.startswith("# ") and not line.startswith(("# Tuned by", f"# {spec.controller}: "))]
+    body["controllers"][spec.controller] = candidate_gains(spec, best["values"])
+    header = [f"# Tuned by rasmc-offboard tune. Objective: {OBJECTIVE}.", *lines, mine]
     return "\n".join(header) + "\n" + yaml.safe_dump(body, sort_keys=False, default_flow_style=None)
 
 
