@@ -11,9 +11,9 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard.core.types import Reference
 from rasmc_offboard.onboard.autopilot_client import AutopilotClient
+from rasmc_offboard.onboard.control_tick import stopping_reference
 from rasmc_offboard.onboard.link import MavlinkLink
 from rasmc_offboard.onboard.mission import auto_mission
-from rasmc_offboard.onboard.node import stopping_reference
 
 
 class Sent:

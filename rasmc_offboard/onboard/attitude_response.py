@@ -19,6 +19,7 @@ import numpy as np
 
 LAG_GRID_S = np.arange(0.02, 0.52, 0.02)
 MAX_DELAY_S = 0.2
+WARN_ABOVE_S = 0.1  # an attitude response slower than this lags the position loop noticeably
 
 
 @dataclass(frozen=True)
@@ -57,3 +58,12 @@ def fit(t: np.ndarray, commanded: np.ndarray, measured: np.ndarray) -> AttitudeR
             best = (float(errors[i]), float(LAG_GRID_S[i]), d)
     assert best is not None
     return AttitudeResponse(best[1], best[2] * dt, best[0], "fitted")
+
+
+def slow_response_warning(response: AttitudeResponse) -> str | None:
+    """The warning a response slower than ``WARN_ABOVE_S`` deserves, or None."""
+    if response.effective_s <= WARN_ABOVE_S:
+        return None
+    return (f"the autopilot's attitude response lags {response.effective_s:.2f} s ({response.source}: "
+            f"{response.lag_s:.2f} s lag + {response.delay_s:.2f} s delay); the position loop sees it, and gains "
+            "tuned for a faster inner loop can ring")

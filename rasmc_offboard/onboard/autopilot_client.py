@@ -175,17 +175,6 @@ class AutopilotClient:
         result = self.status.last_ack.get(command)
         return "none" if result is None else MAV_RESULT_NAMES.get(result, str(result))
 
-    async def set_mode_confirmed(self, name: str, timeout_s: float = 3.0, retry_s: float = CMD_TIMEOUT_S) -> bool:
-        """Ask for ``name`` (again every ``retry_s``) until the HEARTBEAT shows it; False on timeout."""
-        loop = asyncio.get_running_loop()
-        deadline = loop.time() + timeout_s
-        while self.status.mode != name and loop.time() < deadline:
-            self.set_mode(name)
-            until = min(deadline, loop.time() + retry_s)
-            while self.status.mode != name and loop.time() < until:
-                await asyncio.sleep(0.01)
-        return self.status.mode == name
-
     async def set_message_interval(self, message_id: int, rate_hz: float) -> int:
         return await self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, float(message_id), 1e6 / rate_hz)
 

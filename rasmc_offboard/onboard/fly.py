@@ -19,9 +19,11 @@ from typing import Any
 
 from rasmc_offboard.core.progress import StatusLine
 from rasmc_offboard.onboard import exit_codes
+from rasmc_offboard.onboard.autopilot_setup import NodeError, NodeRefusal
 from rasmc_offboard.onboard.flight_log import FlightLog
 from rasmc_offboard.onboard.link import LinkError, MavlinkLink
-from rasmc_offboard.onboard.node import FlyOptions, NodeError, NodeRefusal, OffboardNode, Phase
+from rasmc_offboard.onboard.mission_state import Phase
+from rasmc_offboard.onboard.node import FlyOptions, OffboardNode
 from rasmc_offboard.onboard.sd_notify import SystemdNotifier
 
 STATUS_PERIOD_S = 0.25
@@ -63,8 +65,8 @@ def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
             "loop_jitter_ms": {"p50": jitter["p50"], "p99": jitter["p99"]},
             "lockstep": node.lockstep,
         },
-        "failsafe": {k: node.failsafe.get(k) for k in ("triggered", "reason", "t_s", "detection_latency_s")},
-        "pilot_override": {"detected": node.override_detected, "t_s": node.override_t_s},
+        "failsafe": {k: node.supervisor.failsafe.get(k) for k in ("triggered", "reason", "t_s", "detection_latency_s")},
+        "pilot_override": {"detected": node.supervisor.override_detected, "t_s": node.supervisor.override_t_s},
         "hover_thrust": {"final": node.hover.hover, "updates": node.hover.updates},
         "fault_plan": [r.__dict__ for r in node.faults.records] if node.faults is not None else None,
         "logs": {"flight_log": str(flight_log), "tlog": str(tlog)},
@@ -84,8 +86,8 @@ def status_text(node: OffboardNode, since: float) -> tuple[str, tuple[Any, ...]]
     else:
         parts.append(f"link: {stats.frames_in} in {stats.frames_out} out, {node.stats.telemetry_received} telemetry")
     problem = ""
-    if node.failsafe.get("reason"):
-        problem = f"failsafe: {node.failsafe['reason']}"
+    if node.supervisor.failsafe.get("reason"):
+        problem = f"failsafe: {node.supervisor.failsafe['reason']}"
     elif node.error:
         problem = f"error: {node.error}"
     elif node.finished.is_set():

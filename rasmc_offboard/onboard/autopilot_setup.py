@@ -1,0 +1,105 @@
+"""Before the flight: what the autopilot will do with the node's setpoints, and refusing what it would ignore.
+
+Run once between the first HEARTBEAT and the first tick. A setting that would make the
+setpoints meaningless (a PX4 without a torque handler, ArduPilot reading thrust as a climb rate,
+a fault plan the vehicle does not allow) is a ``NodeRefusal`` naming the fix: exit 2, not worth
+a restart. What only changes how the setpoints are shaped (hover throttle, angle boost, the
+attitude response's time constant) is read, logged, and handed to the control step.
+"""
+
+from __future__ import annotations
+
+import asyncio
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from rasmc_offboard.onboard.attitude_response import AttitudeResponse, slow_response_warning
+from rasmc_offboard.onboard.autopilot_client import MAV_RESULT_ACCEPTED, AutopilotClient
+from rasmc_offboard.onboard.fault_plan import FaultPlan, check_plan_allowed
+from rasmc_offboard.onboard.flight_log import FlightLog
+from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
+
+PX4_ACTUATOR_LAST = (1, 13)  # PX4 acts on SET_ACTUATOR_CONTROL_TARGET up to v1.13 only
+
+
+class NodeError(RuntimeError):
+    """The flight could not go ahead (no vehicle, refused command)."""
+
+
+class NodeRefusal(NodeError):  # noqa: N818 - a refusal, not an error of the node
+    """The flight must not go ahead as configured (exit 2: bad input, not worth a restart)."""
+
+
+async def refuse_ignored_setpoints(client: AutopilotClient, autopilot: str, setpoint: str, log: FlightLog) -> None:
+    """Refuse a setpoint kind the autopilot ignores, naming one it accepts."""
+    if setpoint != "actuator":
+        return
+    if autopilot == "ardupilot":
+        raise NodeRefusal("ArduPilot has no handler for SET_ACTUATOR_CONTROL_TARGET (torque setpoints would be "
+                          "ignored); use --setpoint attitude")
+    client.request_message(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+    for _ in range(150):
+        if client.status.version is not None:
+            break
+        await asyncio.sleep(0.01)
+    version = client.status.version
+    log.event("autopilot_version", None, version=list(version) if version else None)
+    if version is None or version[:2] > PX4_ACTUATOR_LAST:
+        shown = "unknown (no AUTOPILOT_VERSION)" if version is None else ".".join(map(str, version))
+        raise NodeRefusal(f"PX4 {shown} ignores SET_ACTUATOR_CONTROL_TARGET (only PX4 <= 1.13 acts on it, "
+                          "and OFFBOARD is refused with only that stream); use --setpoint attitude")
+
+
+async def read_autopilot_params(client: AutopilotClient, autopilot: str, hover: HoverThrustEstimator,
+                                log: FlightLog) -> bool:
+    """What the autopilot does to our setpoints: hover throttle (seeds ``hover``), attitude shaping;
+    returns whether it applies angle boost (ArduPilot ATC_ANGLE_BOOST divides our throttle by cos(tilt))."""
+    read = client.read_param
+    if autopilot == "px4":
+        names = ("MPC_THR_HOVER", "MC_ROLL_P", "MC_PITCH_P", "COM_OF_LOSS_T")
+    else:
+        names = ("MOT_THST_HOVER", "ATC_ANGLE_BOOST", "ATC_INPUT_TC", "GUID_OPTIONS", "GUID_TIMEOUT")
+    values = dict(zip(names, await asyncio.gather(*(read(name) for name in names)), strict=True))
+    hover_name = names[0]
+    seed = values[hover_name]
+    if seed is not None and 0.05 < seed < 0.95:
+        hover.hover = seed
+    log.event("hover_thrust_seed", None, value=hover.hover,
+              source=hover_name if seed is not None and 0.05 < seed < 0.95 else "profile")
+    angle_boost = False
+    if autopilot == "px4":
+        p = values["MC_ROLL_P"]
+        attitude_tc = 1.0 / p if p else None  # PX4's attitude P loop: first order, tau = 1 / P
+    else:
+        options = values["GUID_OPTIONS"]
+        if options is None or not int(options) & 8:
+            raise NodeRefusal("ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate unless GUID_OPTIONS "
+                              "bit 3 (value 8) is set; set GUID_OPTIONS to include 8 (then reboot)")
+        boost = values["ATC_ANGLE_BOOST"]
+        angle_boost = boost is None or bool(boost)  # absent means its default: on
+        attitude_tc = values["ATC_INPUT_TC"]
+    log.event("autopilot_params", None, angle_boost_compensated=angle_boost,
+              attitude_time_constant_s=attitude_tc, **values)
+    warning = slow_response_warning(AttitudeResponse(attitude_tc, 0.0)) if attitude_tc is not None else None
+    if warning:
+        log.event("warning", None, what=warning)
+    return angle_boost
+
+
+async def check_fault_plan(client: AutopilotClient, autopilot: str, plan: FaultPlan, allowed: bool,
+                           log: FlightLog) -> None:
+    """A fault plan runs only where both the operator (``--allow-fault-injection``) and PX4 allow it."""
+    enabled = await client.read_param("SYS_FAILURE_EN") if autopilot == "px4" else None
+    refusal = check_plan_allowed(allowed, enabled, plan)
+    log.event("fault_plan_check", None, allowed=refusal is None, reason=refusal, sys_failure_en=enabled,
+              events=len(plan.events))
+    if refusal:
+        raise NodeRefusal(f"fault plan refused: {refusal}")
+
+
+async def request_streams(client: AutopilotClient, rates_hz: dict[int, float], log: FlightLog) -> None:
+    """SET_MESSAGE_INTERVAL for each message id; a refusal is logged (the default rate may do)."""
+    for message_id, rate in rates_hz.items():
+        result = await client.set_message_interval(message_id, rate)
+        if result != MAV_RESULT_ACCEPTED:
+            log.event("message_interval_refused", None, message=message_id, result=result)

@@ -1,0 +1,113 @@
+"""Commands to the autopilot that must be confirmed: by its COMMAND_ACK, or by what the vehicle shows.
+
+Two kinds of confirmation, because an ACK is not always the truth:
+
+- ``CommandQueue``: COMMAND_LONGs whose ACK is the answer (the fault plan's injections and
+  clears). One in flight at a time, in order, each retried until its ACK: a COMMAND_ACK names
+  only the command, so two of the same kind in flight could not be told apart, and a lost clear
+  must not leave a motor off for Hold or the pilot.
+- Mode and arming (the hand-back): only the HEARTBEAT counts. Real PX4 answered one DO_SET_MODE
+  with ACCEPTED and then TEMPORARILY_REJECTED, so ``set_mode_confirmed`` asks again until the
+  mode shows; ``disarm`` waits for the HEARTBEAT's armed flag; ``wait_for_touchdown`` for
+  EXTENDED_SYS_STATE's landed state.
+
+The ``--auto`` mission's requests are retried on telemetry ticks instead (``mission.py``), so that
+in lockstep they land on the same tick run after run.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from rasmc_offboard.onboard.autopilot_client import CMD_TIMEOUT_S, MAV_RESULT_NAMES, AutopilotClient, CommandError
+
+LAND_TIMEOUT_S = 60.0
+LAND_SILENCE_S = 3.0  # telemetry silent this long while landing: stop waiting for a touchdown it cannot see
+DISARM_TIMEOUT_S = 5.0
+
+
+@dataclass(frozen=True)
+class QueuedCommand:
+    tag: Any  # what the answer is reported with
+    command: int
+    params: tuple[float, ...]
+
+
+class CommandQueue:
+    """Acknowledged commands, one at a time in the order put; ``on_answer(tag, result, text)`` per command
+    (``result`` None: no ACK after the client's retries)."""
+
+    def __init__(self, client: AutopilotClient, on_answer: Callable[[Any, int | None, str], None]) -> None:
+        self.client = client
+        self.on_answer = on_answer
+        self._queue: asyncio.Queue[QueuedCommand] = asyncio.Queue()
+
+    def put(self, tag: Any, command: int, *params: float) -> None:
+        self._queue.put_nowait(QueuedCommand(tag, command, params))
+
+    async def run(self) -> None:
+        while True:
+            item = await self._queue.get()
+            try:
+                result: int | None = await self.client.command(item.command, *item.params)
+                answer = MAV_RESULT_NAMES.get(result, str(result))
+            except CommandError as exc:
+                result, answer = None, str(exc)
+            self.on_answer(item.tag, result, answer)
+            self._queue.task_done()
+
+    async def drain(self, timeout_s: float) -> bool:
+        """Wait until every command put so far is answered; False if that took longer than ``timeout_s``."""
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(self._queue.join(), timeout_s)
+            return True
+        return False
+
+
+async def set_mode_confirmed(client: AutopilotClient, name: str, timeout_s: float = 3.0,
+                             retry_s: float = CMD_TIMEOUT_S) -> bool:
+    """Ask for ``name`` (again every ``retry_s``) until the HEARTBEAT shows it; False on timeout."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout_s
+    while client.status.mode != name and loop.time() < deadline:
+        client.set_mode(name)
+        until = min(deadline, loop.time() + retry_s)
+        while client.status.mode != name and loop.time() < until:
+            await asyncio.sleep(0.01)
+    return client.status.mode == name
+
+
+async def disarm(client: AutopilotClient, timeout_s: float = DISARM_TIMEOUT_S) -> bool:
+    """The autopilot's own landed disarm first (half the time); then ask. Whether it was asked;
+    ``client.status.armed`` tells if it worked."""
+    status = client.status
+    deadline = time.monotonic() + timeout_s
+    asked = False
+    while status.armed and time.monotonic() < deadline:
+        if not asked and time.monotonic() > deadline - timeout_s / 2:
+            client.send_command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
+            asked = True
+        await asyncio.sleep(0.01)
+    return asked
+
+
+async def wait_for_touchdown(client: AutopilotClient, last_sample: Callable[[], float | None],
+                             timeout_s: float = LAND_TIMEOUT_S, silence_s: float = LAND_SILENCE_S) -> bool:
+    """Until the vehicle reports it is on the ground (or disarmed, or ``timeout_s``); False when the
+    telemetry fell silent for ``silence_s`` (``last_sample``: monotonic time of the last one), so the
+    touchdown cannot be seen and must never be guessed."""
+    status = client.status
+    deadline = time.monotonic() + timeout_s
+    while status.armed and not status.on_ground and time.monotonic() < deadline:
+        last = last_sample()
+        if last is not None and time.monotonic() - last > silence_s:
+            return False
+        await asyncio.sleep(0.01)
+    return True

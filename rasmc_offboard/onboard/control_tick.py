@@ -1,0 +1,218 @@
+"""One control step: vehicle state -> reference -> controller -> setpoint, at telemetry time.
+
+Owns everything a step carries over to the next: the controller, the trajectory clock and the
+origin and heading it is flown relative to, the braking reference after the trajectory, the last
+position-loop target, the hover-thrust learning and the in-flight fit of the autopilot's
+attitude response. No sockets and no clock: time is the telemetry's ``time_boot_ms``, and what a
+step decides goes back to the caller (the setpoint, the log row), so a step can be run and
+checked without a vehicle. The node calls, per tick in control: ``begin`` (the trajectory clock),
+``brake`` after the end, ``position`` (its safety checks run here), ``setpoint``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rasmc_offboard.core.controllers.factory import make_controller
+from rasmc_offboard.core.profile import Profile
+from rasmc_offboard.core.scenario import Scenario
+from rasmc_offboard.core.trajectories import make_trajectory
+from rasmc_offboard.core.types import AttitudeTarget, BodyTorques, Reference, VehicleState
+from rasmc_offboard.onboard.attitude_response import fit, slow_response_warning
+from rasmc_offboard.onboard.flight_log import FlightLog
+from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
+from rasmc_offboard.onboard.rate_command import RateCommand
+from rasmc_offboard.onboard.setpoints import Setpoint
+
+STOP_TIME_CONSTANT_S = 1.0  # the braking reference's time constant
+RESPONSE_FIT_S = 6.0  # fit the autopilot's attitude response on the first seconds in control
+
+
+def stopping_reference(end: Reference, s: float, time_constant_s: float) -> Reference:
+    """From the trajectory's last point, brake to rest with velocity and acceleration continuous.
+
+    Per axis, critically damped: ``v(s) = (v0 + B s) e^(-s/T)`` with ``B = a0 + v0 / T``, so
+    ``v(0) = v0`` and ``v'(0) = a0`` (no step in acceleration, hence none in the tilt command);
+    ``p`` is its integral from ``p0``. Heading held.
+    """
+    T = time_constant_s
+    decay = math.exp(-s / T)
+
+    def axis(p0: float, v0: float, a0: float) -> tuple[float, float, float]:
+        b = a0 + v0 / T
+        p = p0 + v0 * T * (1.0 - decay) + b * T * T * (1.0 - decay * (1.0 + s / T))
+        return p, (v0 + b * s) * decay, (a0 - b * s / T) * decay
+
+    (x, vx, ax), (y, vy, ay), (z, vz, az) = (axis(end.x, end.vx, end.ax), axis(end.y, end.vy, end.ay),
+                                             axis(end.z, end.vz, end.az))
+    return Reference(x, y, z, vx, vy, vz, ax, ay, az, end.psi)
+
+
+@dataclass
+class PositionStep:
+    tau: float  # trajectory time
+    ref: Reference  # relative to where control began
+    due: bool  # the position loop ran on this tick
+
+
+class ControlTick:
+    def __init__(self, profile: Profile, scenario: Scenario, controller: str, setpoint: str,
+                 hover: HoverThrustEstimator, log: FlightLog) -> None:
+        self.profile, self.scenario, self.setpoint_kind = profile, scenario, setpoint
+        self.hover = hover
+        self.log = log
+        self.ctrl = make_controller(controller, profile)
+        self.trajectory = make_trajectory(scenario.trajectory)
+        attitude = profile.controllers.pid.attitude
+        self.rate_command = RateCommand(profile.controllers.rasmc.attitude.c if controller == "rasmc" else
+                                        attitude.attitude_p, attitude.rate_max_rad_s, 1.0 / profile.loops.position_hz)
+        self.position_period_ms = round(1000.0 / profile.loops.position_hz)
+        self.angle_boost = False  # ArduPilot ATC_ANGLE_BOOST: it divides our throttle by cos(tilt) itself
+        self.t0_ms: int | None = None  # the trajectory clock's zero: the first tick in control
+        self.now_ms = 0
+        self.origin = (0.0, 0.0, 0.0)  # the trajectory is flown relative to where control began
+        self.yaw_offset = 0.0  # and relative to the heading then
+        self.target_cmd: AttitudeTarget | None = None
+        self.last_position_ms: int | None = None
+        self.stop_from: Reference | None = None  # the trajectory's end, once the node brakes to rest
+        self.response_samples: list[tuple[float, ...]] | None = []  # until the response is fitted
+        self.last_thrust_norm = 0.0
+        self.last_velocity: tuple[int, float] | None = None
+
+    @property
+    def started(self) -> bool:
+        return self.t0_ms is not None
+
+    def scenario_time(self, time_s: float | None) -> float | None:
+        """Telemetry time ``time_s`` on the trajectory clock; None before control began."""
+        if self.t0_ms is None or time_s is None:
+            return None
+        return time_s - self.t0_ms / 1000.0
+
+    def begin(self, time_boot_ms: int, state: VehicleState, ground_z: float | None) -> float:
+        """The trajectory time of this tick; the first one starts the clock where the vehicle is.
+
+        Field: relative to where control began. ``ground_z`` (--auto): the start height is above
+        the ground the vehicle took off from (the autopilot's takeoff ends within a few tens of cm of it).
+        """
+        self.now_ms = time_boot_ms
+        scn = self.scenario
+        if self.t0_ms is None:
+            self.t0_ms = time_boot_ms
+            init = scn.initial.position_m
+            oz = ground_z if ground_z is not None else state.z - init[2]
+            self.origin = (state.x - init[0], state.y - init[1], oz)
+            self.yaw_offset = state.psi - scn.initial.yaw_rad
+            self.ctrl.reset()
+            self.last_position_ms = None
+            self.log.event("control_start", 0.0, position=[state.x, state.y, state.z], origin=list(self.origin))
+        return (time_boot_ms - self.t0_ms) / 1000.0
+
+    def brake(self, state: VehicleState) -> float:
+        """After the trajectory: from now on the reference brakes to rest; the vehicle's speed."""
+        speed = math.hypot(state.vx, state.vy, state.vz)
+        if self.stop_from is None:
+            self.stop_from = self.trajectory(self.scenario.duration_s)
+            self.log.event("stopping", self.scenario_time(self.now_ms / 1000.0), speed_mps=speed)
+        return speed
+
+    def start_position(self) -> tuple[float, float, float]:
+        """The scenario's start, where control began (the geofence's centre)."""
+        init = self.scenario.initial.position_m
+        return init[0] + self.origin[0], init[1] + self.origin[1], init[2] + self.origin[2]
+
+    def reference(self, tau: float) -> Reference:
+        end = self.scenario.duration_s
+        ref = self.trajectory(tau) if tau < end or self.stop_from is None else \
+            stopping_reference(self.stop_from, tau - end, STOP_TIME_CONSTANT_S)
+        ox, oy, oz = self.origin
+        ref.x += ox
+        ref.y += oy
+        ref.z += oz
+        ref.psi += self.yaw_offset
+        return ref
+
+    def position(self, tau: float, state: VehicleState) -> PositionStep:
+        """The reference, and the position loop on the ticks that fall on its period."""
+        ref = self.reference(tau)
+        due = self.last_position_ms is None or self.now_ms - self.last_position_ms >= self.position_period_ms - 0.5
+        if due or self.target_cmd is None:
+            self.target_cmd = self.ctrl.position.update(tau, state, ref)
+            self.last_position_ms = self.now_ms
+            due = True
+        return PositionStep(tau, ref, due)
+
+    def setpoint(self, step: PositionStep, state: VehicleState, derate: float) -> tuple[Setpoint, dict[str, Any]]:
+        """The attitude loop (``actuator``) or rate command (``rates``) on the position loop's target;
+        the setpoint (``derate``: the fault plan's loss of effectiveness) and the step's log row."""
+        tau, target = step.tau, self.target_cmd
+        assert target is not None
+        if step.due and self.setpoint_kind == "attitude":
+            self._identify_attitude_response(tau, state)
+        if step.due and self.setpoint_kind == "rates":
+            self.rate_command.new_target(target)
+        torques = BodyTorques()
+        if self.setpoint_kind == "actuator":
+            torques = self.ctrl.attitude.update(tau, state, target)
+        thrust = self.hover.normalised(target.thrust_n, self.profile.vehicle.mass_kg)
+        self.last_thrust_norm = thrust  # the estimators see the command as meant, derated or not
+        sent = thrust * math.cos(state.phi) * math.cos(state.theta) if self.angle_boost else thrust
+        tmax = self.profile.limits.torque_max_nm
+        k = derate
+        rates = self.rate_command.body_rates(state, target) if self.setpoint_kind == "rates" else (0.0, 0.0, 0.0)
+        sp = Setpoint(self.setpoint_kind, sent * k, target.roll, target.pitch, target.yaw,
+                      (k * torques.roll / tmax[0], k * torques.pitch / tmax[1], k * torques.yaw / tmax[2]), rates)
+        ref = step.ref
+        row = {
+            "t": tau, "stopping": self.stop_from is not None, "state": list(state.as_tuple()),
+            "ref": [ref.x, ref.y, ref.z, ref.vx, ref.vy, ref.vz, ref.psi],
+            "cmd": [target.roll, target.pitch, target.yaw],
+            "thrust_n": target.thrust_n, "thrust_norm": thrust,
+            "torques": [torques.roll, torques.pitch, torques.yaw], "estimates": self.ctrl.estimates(),
+            "hover_thrust": self.hover.hover, "derate": derate,
+        }
+        return sp, row
+
+    def proof_of_life(self, state: VehicleState | None, airborne: bool) -> Setpoint:
+        """Level at the current heading: idle on the ground, hover thrust in the air."""
+        yaw = state.psi if state is not None else 0.0
+        thrust = self.hover.hover if airborne else 0.0
+        self.last_thrust_norm = thrust
+        level = AttitudeTarget(0.0, 0.0, 0.0, yaw)
+        rates = self.rate_command.body_rates(state, level) if state is not None and self.setpoint_kind == "rates" \
+            else (0.0, 0.0, 0.0)
+        return Setpoint(self.setpoint_kind, thrust, 0.0, 0.0, yaw, rates=rates)
+
+    def learn_hover(self, time_boot_ms: int, vz_ned: float, attitude: tuple[float, ...] | None, *,
+                    in_control: bool, airborne: bool, in_node_mode: bool) -> None:
+        """Learn only airborne and while the autopilot flies our thrust (not on the ground, not ignored)."""
+        previous, self.last_velocity = self.last_velocity, (time_boot_ms, vz_ned)
+        if previous is None or not in_control or not airborne or not in_node_mode:
+            return
+        dt = (time_boot_ms - previous[0]) / 1000.0
+        if dt <= 0.0 or attitude is None:
+            return
+        accel_up = -(vz_ned - previous[1]) / dt
+        self.hover.update(dt, self.last_thrust_norm, accel_up, attitude[0], attitude[1])
+
+    def _identify_attitude_response(self, tau: float, state: VehicleState) -> None:
+        """Commanded against measured tilt over the first seconds, fitted once (``attitude_response.py``)."""
+        target = self.target_cmd
+        if self.response_samples is None or target is None:
+            return
+        self.response_samples.append((tau, target.roll, target.pitch, state.phi, state.theta))
+        if tau < RESPONSE_FIT_S:
+            return
+        data = np.array(self.response_samples)
+        self.response_samples = None
+        fitted = fit(data[:, 0], data[:, 1:3], data[:, 3:5])
+        self.log.event("attitude_response", tau, **({"lag_s": fitted.lag_s, "delay_s": fitted.delay_s,
+                                                     "fit_rms_rad": fitted.fit_rms_rad} if fitted else
+                                                    {"fitted": False, "why": "too little excitation"}))
+        warning = slow_response_warning(fitted) if fitted is not None else None
+        if warning:
+            self.log.event("warning", None, what=warning)
