@@ -1,0 +1,116 @@
+"""One control step on its own (``onboard/control_tick.py``): a real controller, synthetic vehicle states."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from rasmc_offboard.core.profile import load_profile
+from rasmc_offboard.core.scenario import load_scenario
+from rasmc_offboard.core.types import VehicleState
+from rasmc_offboard.onboard.control_tick import ControlTick
+from rasmc_offboard.onboard.flight_log import FlightLog, read_flight_log
+from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
+
+PROFILE = load_profile("paper_tuned")
+
+
+@pytest.fixture
+def log(tmp_path: Path) -> Iterator[FlightLog]:
+    flight_log = FlightLog(tmp_path / "log.jsonl", {"scenario": "t"})
+    yield flight_log
+    flight_log.close()
+
+
+def tick(log: FlightLog, scenario: str = "prototype_circle", setpoint: str = "attitude") -> ControlTick:
+    hover = HoverThrustEstimator(PROFILE.vehicle.hover_thrust_normalised, PROFILE.vehicle.gravity_mps2)
+    return ControlTick(PROFILE, load_scenario(scenario), "rasmc", setpoint, hover, log)
+
+
+def test_the_trajectory_is_flown_from_where_and_how_the_vehicle_pointed_when_control_began(log: FlightLog) -> None:
+    ct = tick(log)  # prototype_circle: starts at (1, 0, 2.5), heading 0
+    here = VehicleState(x=10.0, y=-3.0, z=7.0, psi=1.0)
+    assert not ct.started and ct.scenario_time(5.0) is None
+    assert ct.begin(5000, here, None) == 0.0
+    assert ct.started and ct.scenario_time(5.5) == pytest.approx(0.5)
+    ref = ct.reference(0.0)
+    assert (ref.x, ref.y, ref.z, ref.psi) == pytest.approx((10.0, -3.0, 7.0, 1.0))
+    assert ct.start_position() == pytest.approx((10.0, -3.0, 7.0))
+    assert ct.begin(5020, VehicleState(), None) == pytest.approx(0.02)  # the clock started once
+    log.close()
+    (start,) = [e for e in read_flight_log(log.path).events if e["event"] == "control_start"]
+    assert start["origin"] == pytest.approx([9.0, -3.0, 4.5])
+
+
+def test_with_auto_the_start_height_is_above_the_ground_the_vehicle_took_off_from(log: FlightLog) -> None:
+    ct = tick(log)
+    ct.begin(0, VehicleState(x=1.0, z=2.9), ground_z=0.3)
+    assert ct.reference(0.0).z == pytest.approx(2.8)  # 2.5 m above the ground at 0.3, not where it hovers
+
+
+def test_the_position_loop_runs_on_the_ticks_that_fall_on_its_period(log: FlightLog) -> None:
+    ct = tick(log, setpoint="actuator")  # 200 Hz ticks, 50 Hz position loop
+    due = []
+    for k in range(9):
+        tau = ct.begin(1000 + 5 * k, VehicleState(x=1.0, z=2.5), None)
+        due.append(ct.position(tau, VehicleState(x=1.0, z=2.5)).due)
+    assert due == [True, False, False, False, True, False, False, False, True]
+
+
+def test_a_setpoint_carries_the_derate_and_the_angle_boost_compensation(log: FlightLog) -> None:
+    state = VehicleState(x=1.0, z=2.5, phi=0.2, theta=-0.1)
+    plain, derated, boosted = (tick(log, setpoint="actuator") for _ in range(3))
+    boosted.angle_boost = True
+    sps = []
+    for ct, derate in ((plain, 1.0), (derated, 0.5), (boosted, 1.0)):
+        step = ct.position(ct.begin(0, state, None), state)
+        sp, row = ct.setpoint(step, state, derate)
+        sps.append(sp)
+        assert row["derate"] == derate and row["thrust_norm"] == ct.last_thrust_norm
+    full, half, compensated = sps
+    assert half.thrust == pytest.approx(0.5 * full.thrust)
+    assert half.torque == pytest.approx(tuple(0.5 * t for t in full.torque))
+    assert compensated.thrust == pytest.approx(full.thrust * math.cos(0.2) * math.cos(-0.1))
+    assert any(full.torque) and all(abs(t) <= 1.0 for t in full.torque)  # normalised by the torque limit
+
+
+def test_after_the_trajectory_the_reference_brakes_to_rest_continuously(log: FlightLog) -> None:
+    ct = tick(log)
+    ct.begin(0, VehicleState(x=1.0, z=2.5), None)
+    end = ct.scenario.duration_s
+    before = ct.reference(end - 1e-6)
+    ct.begin(round(end * 1000), VehicleState(x=1.0, z=2.5, vx=2.0), None)
+    assert ct.brake(VehicleState(vx=3.0, vy=4.0)) == pytest.approx(5.0)
+    at_end, later = ct.reference(end), ct.reference(end + 12.0)
+    assert (at_end.x, at_end.y, at_end.vx, at_end.vy) == pytest.approx((before.x, before.y, before.vx, before.vy),
+                                                                       abs=1e-4)
+    assert math.hypot(later.vx, later.vy, later.vz) < 1e-3
+
+
+def test_proof_of_life_is_level_at_the_current_heading_idle_on_the_ground_and_hover_in_the_air(
+        log: FlightLog) -> None:
+    ct = tick(log)
+    ground = ct.proof_of_life(VehicleState(psi=0.7), airborne=False)
+    air = ct.proof_of_life(VehicleState(psi=0.7), airborne=True)
+    assert (ground.thrust, ground.roll, ground.pitch, ground.yaw) == (0.0, 0.0, 0.0, 0.7)
+    assert air.thrust == ct.hover.hover
+    assert ct.proof_of_life(None, airborne=True).yaw == 0.0  # no state: nothing better than heading 0
+
+
+def test_the_hover_thrust_estimate_learns_only_in_control_airborne_and_in_the_nodes_mode(log: FlightLog) -> None:
+    ct = tick(log)
+    ct.last_thrust_norm = 0.8  # commanded well above the hover thrust, and not climbing: it is lower
+    gates = [dict(in_control=False, airborne=True, in_node_mode=True),
+             dict(in_control=True, airborne=False, in_node_mode=True),
+             dict(in_control=True, airborne=True, in_node_mode=False)]
+    for gate in gates:
+        for k in range(50):
+            ct.learn_hover(20 * k, 0.0, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), **gate)
+    assert ct.hover.updates == 0
+    for k in range(50):
+        ct.learn_hover(2000 + 20 * k, 0.0, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), in_control=True, airborne=True,
+                       in_node_mode=True)
+    assert ct.hover.updates > 0
