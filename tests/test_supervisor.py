@@ -70,14 +70,13 @@ def test_the_oscillation_guard_fires_on_a_sustained_fast_roll_swing() -> None:
     assert reason is not None and reason.startswith("roll oscillation")
 
 
-def test_pilot_override_counts_only_once_the_node_has_control_and_only_for_a_mode_it_did_not_ask_for() -> None:
+def test_pilot_override_counts_only_while_the_node_has_control_and_only_once() -> None:
     sup = supervisor()
-    assert not sup.pilot_override(False, "POSCTL", None, None)  # before control: the pilot's business
-    assert not sup.pilot_override(True, "OFFBOARD", None, 1.0)  # the node's own mode
-    assert not sup.pilot_override(True, "AUTO.LOITER", "AUTO.LOITER", 1.0)  # the hand-back it asked for
-    assert sup.pilot_override(True, "POSCTL", None, 2.5)
+    assert not sup.pilot_override(False, "POSCTL", None)  # before control (or handing back): not an override
+    assert not sup.pilot_override(True, "OFFBOARD", 1.0)  # the node's own mode
+    assert sup.pilot_override(True, "POSCTL", 2.5)
     assert (sup.override_detected, sup.override_t_s) == (True, 2.5)
-    assert not sup.pilot_override(True, "ALTCTL", None, 3.0)  # recorded once
+    assert not sup.pilot_override(True, "ALTCTL", 3.0)  # recorded once
     assert sup.override_t_s == 2.5
 
 

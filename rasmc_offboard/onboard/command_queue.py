@@ -9,7 +9,8 @@ Two kinds of confirmation, because an ACK is not always the truth:
 - Mode and arming (the hand-back): only the HEARTBEAT counts. Real PX4 answered one DO_SET_MODE
   with ACCEPTED and then TEMPORARILY_REJECTED, so ``set_mode_confirmed`` asks again until the
   mode shows; ``disarm`` waits for the HEARTBEAT's armed flag; ``wait_for_touchdown`` for
-  EXTENDED_SYS_STATE's landed state.
+  EXTENDED_SYS_STATE's landed state. ``HandBackCommands`` carries out the supervisor's
+  hand-back decision with them and logs what the vehicle showed.
 
 The ``--auto`` mission's requests are retried on telemetry ticks instead (``mission.py``), so that
 in lockstep they land on the same tick run after run.
@@ -26,11 +27,16 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from rasmc_offboard.core import modes
 from rasmc_offboard.onboard.autopilot_client import CMD_TIMEOUT_S, MAV_RESULT_NAMES, AutopilotClient, CommandError
+from rasmc_offboard.onboard.flight_log import FlightLog
+from rasmc_offboard.onboard.supervisor import HandBack
 
 LAND_TIMEOUT_S = 60.0
 LAND_SILENCE_S = 3.0  # telemetry silent this long while landing: stop waiting for a touchdown it cannot see
 DISARM_TIMEOUT_S = 5.0
+HANDBACK_CONFIRM_S = 3.0  # a hand-back mode must show in the HEARTBEAT within this
+GRACE_AFTER_OVERRIDE_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -111,3 +117,56 @@ async def wait_for_touchdown(client: AutopilotClient, last_sample: Callable[[], 
             return False
         await asyncio.sleep(0.01)
     return True
+
+
+class HandBackCommands:
+    """Carries out a ``supervisor.HandBack``, logging what the vehicle showed (``handed_back``, ``landed``...).
+
+    ``scenario_time``: the time events are logged at; ``last_sample``: monotonic time of the last
+    accepted telemetry (a LAND that can no longer be watched is left to the autopilot).
+    """
+
+    def __init__(self, client: AutopilotClient, log: FlightLog, scenario_time: Callable[[], float | None],
+                 last_sample: Callable[[], float | None]) -> None:
+        self.client, self.log = client, log
+        self.scenario_time, self.last_sample = scenario_time, last_sample
+
+    async def carry_out(self, action: HandBack) -> None:
+        autopilot, status = self.client.autopilot, self.client.status
+        if action == HandBack.WATCH:
+            await asyncio.sleep(GRACE_AFTER_OVERRIDE_S)  # the pilot has it; we only watch
+        elif action == HandBack.LEAVE:
+            self.log.event("handed_back", self.scenario_time(), mode=status.mode, armed=False)
+        elif action == HandBack.HOLD:
+            await self.request_mode(modes.hold_mode(autopilot))
+        elif action == HandBack.DISARM:
+            await self.disarm()
+        elif action in (HandBack.LAND, HandBack.LAND_AND_DISARM):
+            landing = await self.request_mode(modes.land_mode(autopilot))
+            if landing and action == HandBack.LAND_AND_DISARM:
+                await self.land_and_disarm()
+
+    async def request_mode(self, mode: str) -> bool:
+        confirmed = await set_mode_confirmed(self.client, mode, HANDBACK_CONFIRM_S)
+        if confirmed:
+            self.log.event("handed_back", self.scenario_time(), mode=mode, armed=self.client.status.armed)
+        else:
+            self.log.event("hand_back_failed", self.scenario_time(), mode=mode, shown=self.client.status.mode,
+                           last_ack=self.client.last_ack_name(mavlink.MAV_CMD_DO_SET_MODE))
+        return confirmed
+
+    async def land_and_disarm(self) -> None:
+        """Wait for the touchdown the autopilot reports, then the disarm; never disarm blind."""
+        status = self.client.status
+        if not await wait_for_touchdown(self.client, self.last_sample):
+            self.log.event("landing_unseen", self.scenario_time(),
+                           why=f"no telemetry for {LAND_SILENCE_S:g} s: the autopilot's LAND goes on unwatched")
+            return
+        self.log.event("landed", self.scenario_time(), on_ground=status.on_ground, armed=status.armed)
+        if status.on_ground:
+            await self.disarm()
+
+    async def disarm(self) -> None:
+        asked = await disarm(self.client)
+        self.log.event("disarmed" if not self.client.status.armed else "disarm_failed", self.scenario_time(),
+                       asked=asked, last_ack=self.client.last_ack_name(mavlink.MAV_CMD_COMPONENT_ARM_DISARM))

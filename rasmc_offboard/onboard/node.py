@@ -46,13 +46,7 @@ from rasmc_offboard.onboard.autopilot_setup import (
     refuse_ignored_setpoints,
     request_streams,
 )
-from rasmc_offboard.onboard.command_queue import (
-    LAND_SILENCE_S,
-    CommandQueue,
-    disarm,
-    set_mode_confirmed,
-    wait_for_touchdown,
-)
+from rasmc_offboard.onboard.command_queue import CommandQueue, HandBackCommands
 from rasmc_offboard.onboard.control_tick import ControlTick
 from rasmc_offboard.onboard.fault_plan import (
     Abort,
@@ -80,19 +74,17 @@ from rasmc_offboard.onboard.mission_state import (
 )
 from rasmc_offboard.onboard.sd_notify import SystemdNotifier
 from rasmc_offboard.onboard.setpoints import Setpoint, encode
-from rasmc_offboard.onboard.supervisor import HandBack, SafetySupervisor, hand_back_action, may_stream, sendable
+from rasmc_offboard.onboard.supervisor import SafetySupervisor, hand_back_action, may_stream, sendable
 from rasmc_offboard.onboard.telemetry import TelemetryFilter
 
 LOCKSTEP_COMMAND = 31010  # MAV_CMD_USER_1, see docs/lockstep.md
 LOCKSTEP_IDLE = 2.0  # its param1 for "tick answered, no setpoint" (docs/lockstep.md)
 LOCKSTEP_TELEMETRY_TIMEOUT_S = 2.0
-HANDBACK_CONFIRM_S = 3.0  # a hand-back mode must show in the HEARTBEAT within this
 HEARTBEAT_PERIOD_S = 1.0
 MAV_TYPE_ONBOARD_CONTROLLER = 18
 MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
 MISSION_WALL_TIMEOUT_S = 120.0  # takeoff and mode changes in real time, on top of the connect timeout
-GRACE_AFTER_OVERRIDE_S = 1.0
 FAULT_DRAIN_S = 5.0  # the fault plan's clears are acknowledged before Hold / the pilot get the vehicle
 
 
@@ -151,7 +143,6 @@ class OffboardNode:
         self.mission: Mission | None = None  # --auto: built when the vehicle is healthy
         self.stream_since_ms: int | None = None  # the setpoint stream has run without a gap since
         self.ground_z: float | None = None  # local z on the ground before arming (--auto)
-        self.requested_mode: str | None = None
         self.error: str | None = None
         self.finished = asyncio.Event()
         self.outcome = Outcome()
@@ -231,8 +222,7 @@ class OffboardNode:
         status = self.client.status
         self.log.event("mode", self._scenario_time(), from_=status.mode_changes[-1][0], to=new_mode,
                        armed=status.armed)
-        if self.supervisor.pilot_override(self.phase == Phase.IN_CONTROL, new_mode, self.requested_mode,
-                                          self._scenario_time()):
+        if self.supervisor.pilot_override(self.phase == Phase.IN_CONTROL, new_mode, self._scenario_time()):
             self.log.event("pilot_override", self._scenario_time(), mode=new_mode)
             self._stop_streaming("pilot override")
             self._finish("override", f"mode changed to {new_mode} without the node asking")
@@ -309,7 +299,6 @@ class OffboardNode:
             self.error = self.mission.failure
             self._finish("error", self.error)
         elif self.mission.finished:
-            self.requested_mode = self.node_mode
             self._advance(Event.TAKE_CONTROL, f"{self.node_mode} confirmed in HEARTBEAT (--auto)")
 
     def _build_mission(self) -> Mission:
@@ -459,7 +448,7 @@ class OffboardNode:
     # --- the hand-back ----------------------------------------------------------------------
 
     async def hand_back(self) -> None:
-        """After the trajectory, a failsafe or a signal: carry out ``supervisor.hand_back_action``."""
+        """After the trajectory, a failsafe or a signal: ``supervisor.hand_back_action``, carried out."""
         self._advance(Event.HAND_BACK, self.outcome.reason)
         await self.fault_commands.drain(FAULT_DRAIN_S)
         status, mission = self.client.status, self.mission
@@ -469,45 +458,8 @@ class OffboardNode:
                                   had_control=self.control.started, auto=self.opts.auto,
                                   autopilot=self.opts.autopilot, armed=status.armed, mode=status.mode,
                                   node_mode=self.node_mode, on_ground=status.on_ground, taking_off=taking_off)
-        hold = modes.hold_mode(self.opts.autopilot)
-        if action == HandBack.WATCH:
-            await asyncio.sleep(GRACE_AFTER_OVERRIDE_S)  # the pilot has it; we only watch
-        elif action == HandBack.LEAVE:
-            self.log.event("handed_back", self._scenario_time(), mode=status.mode, armed=False)
-        elif action == HandBack.HOLD:
-            await self._request_mode(hold)
-        elif action == HandBack.DISARM:
-            await self._disarm()
-        elif action in (HandBack.LAND, HandBack.LAND_AND_DISARM):
-            landing = await self._request_mode(modes.land_mode(self.opts.autopilot))
-            if landing and action == HandBack.LAND_AND_DISARM:
-                await self._land_and_disarm()
-
-    async def _request_mode(self, mode: str) -> bool:
-        self.requested_mode = mode
-        confirmed = await set_mode_confirmed(self.client, mode, HANDBACK_CONFIRM_S)
-        if confirmed:
-            self.log.event("handed_back", self._scenario_time(), mode=mode, armed=self.client.status.armed)
-        else:
-            self.log.event("hand_back_failed", self._scenario_time(), mode=mode, shown=self.client.status.mode,
-                           last_ack=self.client.last_ack_name(mavlink.MAV_CMD_DO_SET_MODE))
-        return confirmed
-
-    async def _land_and_disarm(self) -> None:
-        """Wait for the touchdown the autopilot reports, then the disarm; never disarm blind."""
-        status = self.client.status
-        if not await wait_for_touchdown(self.client, lambda: self.supervisor.watchdog.last):
-            self.log.event("landing_unseen", self._scenario_time(),
-                           why=f"no telemetry for {LAND_SILENCE_S:g} s: the autopilot's LAND goes on unwatched")
-            return
-        self.log.event("landed", self._scenario_time(), on_ground=status.on_ground, armed=status.armed)
-        if status.on_ground:
-            await self._disarm()
-
-    async def _disarm(self) -> None:
-        asked = await disarm(self.client)
-        self.log.event("disarmed" if not self.client.status.armed else "disarm_failed", self._scenario_time(),
-                       asked=asked, last_ack=self.client.last_ack_name(mavlink.MAV_CMD_COMPONENT_ARM_DISARM))
+        await HandBackCommands(self.client, self.log, self._scenario_time,
+                               lambda: self.supervisor.watchdog.last).carry_out(action)
 
     # --- run --------------------------------------------------------------------------------
 

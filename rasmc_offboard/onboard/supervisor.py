@@ -125,9 +125,10 @@ class SafetySupervisor:
         """Why the flight must stop now (each -> Hold), or None. Evaluated in order; the first reason wins."""
         return fence or self.guard.update(tau, error) or self.oscillation.update(tau, state.phi, state.theta)
 
-    def pilot_override(self, in_control: bool, new_mode: str, requested_mode: str | None, t_s: float | None) -> bool:
-        """The HEARTBEAT shows a mode the node did not ask for while it flies: the pilot took it back."""
-        if in_control and new_mode != self.node_mode and new_mode != requested_mode and not self.override_detected:
+    def pilot_override(self, in_control: bool, new_mode: str, t_s: float | None) -> bool:
+        """The HEARTBEAT shows another mode while the node flies: the pilot took it back. The node itself
+        asks for modes only before (the ``--auto`` mission) and after (the hand-back) being in control."""
+        if in_control and new_mode != self.node_mode and not self.override_detected:
             self.override_detected, self.override_t_s = True, t_s
             return True
         return False
