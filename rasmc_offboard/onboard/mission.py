@@ -25,7 +25,10 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard.core import modes
+from rasmc_offboard.core.types import VehicleState
 from rasmc_offboard.onboard.autopilot_client import AutopilotClient
+from rasmc_offboard.onboard.flight_log import FlightLog
+from rasmc_offboard.onboard.telemetry import TelemetryFilter
 
 TAKEOFF_MIN_HEIGHT_M = 0.3  # a scenario starting lower than this starts on the ground
 TAKEOFF_TOLERANCE_M = 0.25  # takeoff done within this of the start height ...
@@ -159,3 +162,55 @@ def auto_mission(client: AutopilotClient, autopilot: str, start_height_m: float,
         return Mission([mode_step(client, modes.takeoff_mode(autopilot) or node_mode), arm_step(client), takeoff_step,
                         mode_step(client, node_mode)])
     return Mission([mode_step(client, node_mode), arm_step(client)])
+
+
+class AutoTakeoff:
+    """``--auto`` before control: the mission built once the vehicle is healthy, run on ticks.
+
+    ``streamed_s``: how long the node's setpoint stream has run without a gap (PX4's proof of life).
+    """
+
+    def __init__(self, client: AutopilotClient, autopilot: str, start_height_m: float, telemetry: TelemetryFilter,
+                 streamed_s: Callable[[], float], log: FlightLog) -> None:
+        self.client, self.autopilot, self.start_height_m = client, autopilot, start_height_m
+        self.telemetry, self.streamed_s, self.log = telemetry, streamed_s, log
+        self.mission: Mission | None = None
+        self.ground_z: float | None = None  # local z on the ground before arming
+
+    @property
+    def done(self) -> bool:
+        return self.mission is not None and self.mission.finished and self.mission.failure is None
+
+    @property
+    def taking_off(self) -> bool:
+        """A takeoff under way leaves the ground any moment (a hand-back then holds, never disarms)."""
+        m = self.mission
+        return m is not None and not m.finished and (m.current or "").startswith("takeoff")
+
+    def tick(self, time_boot_ms: int, state: VehicleState) -> str | None:
+        """Advance at this tick; why the mission cannot go on, if it cannot."""
+        status = self.client.status
+        if self.mission is None:
+            if status.airborne:
+                return (f"--auto starts on the ground, but the vehicle is armed and in the air (mode {status.mode}); "
+                        f"land it first, or fly without --auto and select {modes.offboard_mode(self.autopilot)}")
+            self.mission = self._build()
+        if not status.armed:
+            self.ground_z = state.z  # where "the ground" is for the takeoff height
+        confirmed = self.mission.tick(time_boot_ms / 1000.0, self.client)
+        if confirmed is not None:
+            self.log.event("mission_step", None, step=confirmed, mode=status.mode, armed=status.armed, z=state.z)
+        return self.mission.failure
+
+    def _build(self) -> Mission:
+        def height() -> float | None:
+            st = self.telemetry.state()
+            return None if st is None or self.ground_z is None else st.z - self.ground_z
+
+        def climb() -> float | None:
+            st = self.telemetry.state()
+            return None if st is None else st.vz
+
+        mission = auto_mission(self.client, self.autopilot, self.start_height_m, height, climb, self.streamed_s)
+        self.log.event("mission", None, steps=[step.name for step in mission.steps], start_height_m=self.start_height_m)
+        return mission

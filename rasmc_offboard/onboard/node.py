@@ -60,7 +60,7 @@ from rasmc_offboard.onboard.fault_plan import (
 from rasmc_offboard.onboard.flight_log import FlightLog
 from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
 from rasmc_offboard.onboard.link import LinkClosed
-from rasmc_offboard.onboard.mission import Mission, auto_mission
+from rasmc_offboard.onboard.mission import AutoTakeoff
 from rasmc_offboard.onboard.mission_state import (
     REST_SPEED_MPS,
     Answer,
@@ -140,9 +140,9 @@ class OffboardNode:
         # The companion runs the attitude loop (all of it, or its outer part) in actuator and rates modes.
         self.control_hz = prof.loops.attitude_hz if opts.setpoint in ("actuator", "rates") else prof.loops.position_hz
         self.last_setpoint: Setpoint | None = None
-        self.mission: Mission | None = None  # --auto: built when the vehicle is healthy
         self.stream_since_ms: int | None = None  # the setpoint stream has run without a gap since
-        self.ground_z: float | None = None  # local z on the ground before arming (--auto)
+        self.takeoff = AutoTakeoff(self.client, opts.autopilot, opts.scenario.initial.position_m[2], self.telemetry,
+                                   self._streamed_s, log)
         self.error: str | None = None
         self.finished = asyncio.Event()
         self.outcome = Outcome()
@@ -283,48 +283,22 @@ class OffboardNode:
             return
         if not self.opts.auto:
             return  # field: the pilot arms and selects the node's mode
-        if self.mission is None:
-            if status.airborne:
-                self.error = (f"--auto starts on the ground, but the vehicle is armed and in the air (mode "
-                              f"{status.mode}); land it first, or fly without --auto and select {self.node_mode}")
-                self._finish("error", self.error)
-                return
-            self.mission = self._build_mission()
-        if not status.armed:
-            self.ground_z = state.z  # where "the ground" is for the takeoff height
-        confirmed = self.mission.tick(time_boot_ms / 1000.0, self.client)
-        if confirmed is not None:
-            self.log.event("mission_step", None, step=confirmed, mode=status.mode, armed=status.armed, z=state.z)
-        if self.mission.failure is not None:
-            self.error = self.mission.failure
-            self._finish("error", self.error)
-        elif self.mission.finished:
+        error = self.takeoff.tick(time_boot_ms, state)
+        if error is not None:
+            self.error = error
+            self._finish("error", error)
+        elif self.takeoff.done:
             self._advance(Event.TAKE_CONTROL, f"{self.node_mode} confirmed in HEARTBEAT (--auto)")
 
-    def _build_mission(self) -> Mission:
-        start_height = self.opts.scenario.initial.position_m[2]
-
-        def height() -> float | None:
-            st = self.telemetry.state()
-            return None if st is None or self.ground_z is None else st.z - self.ground_z
-
-        def climb() -> float | None:
-            st = self.telemetry.state()
-            return None if st is None else st.vz
-
-        def streamed() -> float:
-            t = self.telemetry.attitude_time_s
-            return 0.0 if self.stream_since_ms is None or t is None else t - self.stream_since_ms / 1000.0
-
-        mission = auto_mission(self.client, self.opts.autopilot, start_height, height, climb, streamed)
-        self.log.event("mission", None, steps=[step.name for step in mission.steps], start_height_m=start_height)
-        return mission
+    def _streamed_s(self) -> float:
+        t = self.telemetry.attitude_time_s
+        return 0.0 if self.stream_since_ms is None or t is None else t - self.stream_since_ms / 1000.0
 
     def _control_step(self, time_boot_ms: int, state: VehicleState) -> Setpoint:
         """One tick in control: the trajectory clock, braking after its end, the position loop and its
         safety checks, the fault plan, then the setpoint (``control_tick.py``)."""
         scn = self.opts.scenario
-        tau = self.control.begin(time_boot_ms, state, self.ground_z if self.opts.auto else None)
+        tau = self.control.begin(time_boot_ms, state, self.takeoff.ground_z if self.opts.auto else None)
         if tau >= scn.duration_s:
             self._bring_to_rest(tau - scn.duration_s, state)
         step = self.control.position(tau, state)
@@ -442,7 +416,8 @@ class OffboardNode:
             return
         await asyncio.sleep(self.opts.profile.node.connect_timeout_s + MISSION_WALL_TIMEOUT_S)
         if self.phase != Phase.IN_CONTROL and not self.finished.is_set():
-            step = self.mission.current if self.mission is not None else "waiting for a healthy vehicle"
+            mission = self.takeoff.mission
+            step = mission.current if mission is not None else "waiting for a healthy vehicle"
             self._finish("error", f"--auto mission did not complete: {step}")
 
     # --- the hand-back ----------------------------------------------------------------------
@@ -451,9 +426,8 @@ class OffboardNode:
         """After the trajectory, a failsafe or a signal: ``supervisor.hand_back_action``, carried out."""
         self._advance(Event.HAND_BACK, self.outcome.reason)
         await self.fault_commands.drain(FAULT_DRAIN_S)
-        status, mission = self.client.status, self.mission
-        taking_off = status.mode == "AUTO.TAKEOFF" or (mission is not None and not mission.finished
-                                                        and (mission.current or "").startswith("takeoff"))
+        status = self.client.status
+        taking_off = status.mode == "AUTO.TAKEOFF" or self.takeoff.taking_off
         action = hand_back_action(self.outcome.reason, self.supervisor.failsafe.get("action"),
                                   had_control=self.control.started, auto=self.opts.auto,
                                   autopilot=self.opts.autopilot, armed=status.armed, mode=status.mode,
