@@ -5,15 +5,18 @@ from __future__ import annotations
 import asyncio
 import math
 import socket
+from pathlib import Path
 
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard.core.types import Reference
+from rasmc_offboard.core.types import Reference, VehicleState
 from rasmc_offboard.onboard.autopilot_client import AutopilotClient
 from rasmc_offboard.onboard.control_tick import stopping_reference
+from rasmc_offboard.onboard.flight_log import FlightLog
 from rasmc_offboard.onboard.link import MavlinkLink
-from rasmc_offboard.onboard.mission import auto_mission
+from rasmc_offboard.onboard.mission import AutoTakeoff, auto_mission
+from rasmc_offboard.onboard.telemetry import TelemetryFilter
 
 
 class Sent:
@@ -91,3 +94,21 @@ def test_message_ids_outside_the_dialect_are_counted_apart_from_garbage() -> Non
     assert msg.get_type() == "HEARTBEAT"
     assert stats.unknown_messages == 1 and stats.unknown_ids == {380: 1}
     assert stats.rejected_frames >= 1 and stats.frames_in == 1
+
+
+def test_auto_takeoff_refuses_a_vehicle_in_the_air_and_measures_the_ground_before_arming(tmp_path: Path) -> None:
+    async def run() -> tuple[str | None, str | None, float | None, bool, list[tuple[int, float, float]]]:
+        log = FlightLog(tmp_path / "log.jsonl", {"scenario": "t"})
+        airborne = AutopilotClient(Sent(), "px4", 1, 1)
+        airborne.status.armed, airborne.status.landed_state = True, 2  # armed, EXTENDED_SYS_STATE: in the air
+        refused = AutoTakeoff(airborne, "px4", 2.5, TelemetryFilter(), lambda: 0.0, log).tick(0, VehicleState(z=7.0))
+        link = Sent()
+        ground = AutoTakeoff(AutopilotClient(link, "px4", 1, 1), "px4", 2.5, TelemetryFilter(), lambda: 0.0, log)
+        started = ground.tick(0, VehicleState(z=0.3))
+        log.close()
+        return refused, started, ground.ground_z, ground.done or ground.taking_off, link.commands
+
+    refused, started, ground_z, moving, sent = asyncio.run(run())
+    assert refused is not None and refused.startswith("--auto starts on the ground") and "OFFBOARD" in refused
+    assert started is None and ground_z == 0.3 and not moving
+    assert sent == [(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0)]  # the first step asked
