@@ -221,3 +221,39 @@ def test_a_touchdown_is_never_guessed_when_the_telemetry_fell_silent() -> None:
             return silent, landed
 
     assert asyncio.run(run()) == (False, True)
+
+
+def test_the_hand_back_stops_asking_when_someone_else_picks_a_mode() -> None:
+    """The pilot selects POSCTL while the node's request for Hold is still unanswered: the node must not
+    keep asking for Hold (it would take the vehicle back from the pilot)."""
+    async def run() -> tuple[bool, int, str, int]:
+        async with vehicle(lambda msg, seen: []) as (client, autopilot):
+            autopilot.send(autopilot.heartbeat("OFFBOARD", True))
+            await asyncio.sleep(0.1)
+            asking = asyncio.ensure_future(set_mode_confirmed(client, "AUTO.LOITER", timeout_s=2.0, retry_s=0.25,
+                                                              yield_to_others=True))
+            await asyncio.sleep(0.3)
+            autopilot.send(autopilot.heartbeat("POSCTL", True))  # the pilot
+            confirmed = await asking
+            asked = len(autopilot.commands(mavlink.MAV_CMD_DO_SET_MODE))
+            await asyncio.sleep(0.6)  # and nothing more afterwards
+            return confirmed, asked, client.status.mode, len(autopilot.commands(mavlink.MAV_CMD_DO_SET_MODE))
+
+    confirmed, asked, mode, later = asyncio.run(run())
+    assert (confirmed, mode) == (False, "POSCTL")
+    assert asked >= 1 and later == asked  # it asked, then yielded: not one request after the pilot's choice
+
+
+def test_without_yielding_a_mission_step_rides_through_the_autopilots_own_mode_changes() -> None:
+    async def run() -> bool:
+        async with vehicle(lambda msg, seen: []) as (client, autopilot):
+            autopilot.send(autopilot.heartbeat("AUTO.TAKEOFF", True))
+            await asyncio.sleep(0.1)
+            asking = asyncio.ensure_future(set_mode_confirmed(client, "OFFBOARD", timeout_s=2.0, retry_s=0.25))
+            await asyncio.sleep(0.3)
+            autopilot.send(autopilot.heartbeat("AUTO.LOITER", True))  # PX4 after its takeover
+            await asyncio.sleep(0.3)
+            autopilot.send(autopilot.heartbeat("OFFBOARD", True))
+            return await asking
+
+    assert asyncio.run(run()) is True

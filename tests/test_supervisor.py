@@ -19,11 +19,13 @@ def supervisor(**safety: object) -> SafetySupervisor:
 
 
 def test_setpoints_go_out_in_the_nodes_mode_and_to_px4_only_where_it_ignores_them() -> None:
-    assert may_stream("px4", "OFFBOARD", "OFFBOARD")
-    assert may_stream("px4", "AUTO.LOITER", "OFFBOARD")  # PX4's proof of life before OFFBOARD
-    assert may_stream("ardupilot", "GUIDED_NOGPS", "GUIDED_NOGPS")
-    assert not may_stream("ardupilot", "GUIDED", "GUIDED_NOGPS")  # ArduCopter obeys attitude setpoints in GUIDED
-    assert not may_stream("ardupilot", "LOITER", "GUIDED_NOGPS")  # and needs no proof of life
+    assert may_stream("px4", "OFFBOARD", "OFFBOARD", ready=True)
+    assert may_stream("px4", "AUTO.LOITER", "OFFBOARD", ready=True)  # PX4's proof of life before OFFBOARD
+    assert may_stream("ardupilot", "GUIDED_NOGPS", "GUIDED_NOGPS", ready=True)
+    assert not may_stream("ardupilot", "GUIDED", "GUIDED_NOGPS", ready=True)  # ArduCopter obeys them in GUIDED
+    assert not may_stream("ardupilot", "LOITER", "GUIDED_NOGPS", ready=True)  # and needs no proof of life
+    for autopilot, mode in (("px4", "AUTO.LOITER"), ("px4", "OFFBOARD"), ("ardupilot", "GUIDED_NOGPS")):
+        assert not may_stream(autopilot, mode, mode if autopilot == "ardupilot" else "OFFBOARD", ready=False)
 
 
 def test_a_non_finite_setpoint_is_replaced_by_the_last_good_one_or_withheld() -> None:

@@ -78,14 +78,25 @@ class CommandQueue:
 
 
 async def set_mode_confirmed(client: AutopilotClient, name: str, timeout_s: float = 3.0,
-                             retry_s: float = CMD_TIMEOUT_S) -> bool:
-    """Ask for ``name`` (again every ``retry_s``) until the HEARTBEAT shows it; False on timeout."""
+                             retry_s: float = CMD_TIMEOUT_S, *, yield_to_others: bool = False) -> bool:
+    """Ask for ``name`` (again every ``retry_s``) until the HEARTBEAT shows it; False on timeout.
+
+    ``yield_to_others``: stop asking as soon as the vehicle shows a mode that is neither the one it
+    was in nor ``name`` (the pilot, or the autopilot's own failsafe, chose another): the hand-back
+    must never fight whoever took the vehicle.
+    """
     loop = asyncio.get_running_loop()
     deadline = loop.time() + timeout_s
-    while client.status.mode != name and loop.time() < deadline:
+    start = client.status.mode
+
+    def settled() -> bool:
+        mode = client.status.mode
+        return mode == name or (yield_to_others and mode != start)
+
+    while not settled() and loop.time() < deadline:
         client.set_mode(name)
         until = min(deadline, loop.time() + retry_s)
-        while client.status.mode != name and loop.time() < until:
+        while not settled() and loop.time() < until:
             await asyncio.sleep(0.01)
     return client.status.mode == name
 
@@ -147,9 +158,14 @@ class HandBackCommands:
                 await self.land_and_disarm()
 
     async def request_mode(self, mode: str) -> bool:
-        confirmed = await set_mode_confirmed(self.client, mode, HANDBACK_CONFIRM_S)
+        asked_in = self.client.status.mode
+        confirmed = await set_mode_confirmed(self.client, mode, HANDBACK_CONFIRM_S, yield_to_others=True)
+        shown = self.client.status.mode
         if confirmed:
             self.log.event("handed_back", self.scenario_time(), mode=mode, armed=self.client.status.armed)
+        elif shown != asked_in:
+            self.log.event("handed_back", self.scenario_time(), mode=shown, armed=self.client.status.armed,
+                           asked=mode, why=f"{shown} was chosen while the node asked for {mode}: it stopped asking")
         else:
             self.log.event("hand_back_failed", self.scenario_time(), mode=mode, shown=self.client.status.mode,
                            last_ack=self.client.last_ack_name(mavlink.MAV_CMD_DO_SET_MODE))

@@ -261,7 +261,8 @@ class OffboardNode:
             sp = self.control.proof_of_life(state, status.armed and not status.on_ground)
         if not self.streaming:
             return
-        if may_stream(self.opts.autopilot, self.client.status.mode, self.node_mode):
+        ready = self.phase not in (Phase.CONNECTING, Phase.WAITING_HEALTHY)
+        if may_stream(self.opts.autopilot, self.client.status.mode, self.node_mode, ready):
             if self.stream_since_ms is None:
                 self.stream_since_ms = msg.time_boot_ms
             self._send(sp, msg.time_boot_ms, received)

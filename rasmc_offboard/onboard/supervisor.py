@@ -2,8 +2,9 @@
 
 Read a rule here; the node only calls it and carries out the decision. The rules:
 
-- **What may go out**: setpoints only in the node's mode, and as PX4's proof of life where they
-  are ignored (``may_stream``); never a non-finite one (``sendable``: the last good one instead).
+- **What may go out**: nothing before the vehicle is healthy; then setpoints only in the node's mode,
+  and as PX4's proof of life where they are ignored (``may_stream``); never a non-finite one
+  (``sendable``: the last good one instead).
 - **Telemetry loss**: no accepted sample for ``safety.telemetry_timeout_s`` while in control
   (``telemetry_lost``) -> failsafe with the profile's action (Hold or LAND). Rejected telemetry
   (non-finite, reordered, stale, out of the envelope: ``telemetry.py``) is never used and feeds
@@ -52,12 +53,18 @@ class HandBack(StrEnum):
     LAND_AND_DISARM = "land_and_disarm"  # --auto: LAND, wait for the touchdown, then the disarm
 
 
-def may_stream(autopilot: str, mode: str, node_mode: str) -> bool:
-    """Setpoints go out in the node's own mode, and as proof of life only where they are ignored.
+def may_stream(autopilot: str, mode: str, node_mode: str, ready: bool) -> bool:
+    """Setpoints go out in the node's own mode, and as proof of life only where they are ignored;
+    nothing at all before the vehicle is healthy (``ready``).
 
     PX4 needs the proof of life (it enters OFFBOARD only with a fresh stream) and ignores it
     elsewhere; ArduCopter needs none and obeys it in GUIDED, so it gets nothing outside GUIDED_NOGPS.
+    Before the vehicle is healthy the node would not take over: a stream then would let a pilot (or a
+    restarted node finding PX4 still in OFFBOARD) hand the vehicle to a level-at-hover setpoint that
+    nothing watches. Without it PX4 refuses OFFBOARD, or leaves it by its own offboard-loss failsafe.
     """
+    if not ready:
+        return False
     if mode == node_mode:
         return True
     return autopilot == "px4" and not modes.obeys_attitude_setpoints(autopilot, mode)
