@@ -167,6 +167,32 @@ def test_telemetry_loss_hands_back_to_hold_before_px4s_own_failsafe(node_flights
     assert failsafe["t_s"] == pytest.approx(3.0 + failsafe["detection_latency_s"], abs=0.1)
 
 
+def test_telemetry_lost_during_the_auto_takeoff_ends_the_flight_at_once(node_flights) -> None:
+    """Real time: ATTITUDE and LOCAL_POSITION_NED stop once the autopilot's takeoff has begun. The node
+    armed the vehicle: it hands back to Hold after the telemetry timeout, not after the 2-minute mission
+    timeout (it used to wait that long, blind)."""
+    seen = {"takeoff": False}
+
+    def silence_after_takeoff(relay, msg):
+        if msg.get_type() == "HEARTBEAT" and modes.mode_name("px4", msg.base_mode, msg.custom_mode) == "AUTO.TAKEOFF":
+            seen["takeoff"] = True
+        if seen["takeoff"] and msg.get_type() in ("ATTITUDE", "LOCAL_POSITION_NED"):
+            return []
+        return None
+
+    in_the_air = ("name: hover_high\nplant: paper\nduration_s: 10.0\n"  # --auto: the autopilot's takeoff first
+                  "trajectory: {kind: hover, center_m: [0.0, 0.0, 2.0]}\ninitial: {position_m: [0.0, 0.0, 2.0]}\n")
+    flight = node_flights.fly(121, in_the_air, realtime=True, node_args=("--setpoint", "attitude"),
+                              tamper=silence_after_takeoff, deadline_s=30.0)
+    assert seen["takeoff"]
+    assert flight.code == exit_codes.FAILSAFE, flight.output[-2000:]
+    failsafe = flight.summary["failsafe"]
+    assert "no telemetry" in failsafe["reason"] and "during the --auto mission" in failsafe["reason"]
+    assert failsafe["detection_latency_s"] < 0.5
+    assert flight.events("control_start") == []
+    assert flight.vehicle["mode"] == "AUTO.LOITER" and flight.vehicle["armed"] and not flight.vehicle["crashed"]
+
+
 def test_telemetry_that_turns_non_finite_stops_the_stream_and_hands_back(node_flights) -> None:
     """Real time: from 3 s on every ATTITUDE still arrives but is NaN. None is used; the node holds its last
     setpoint until its watchdog fires, then stops answering and commands Hold."""

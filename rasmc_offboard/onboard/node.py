@@ -370,10 +370,12 @@ class OffboardNode:
         """The wall-clock side of safety: a silent link has no timestamps of its own."""
         while True:
             await asyncio.sleep(0.02)
-            if self.streaming and self.phase == Phase.IN_CONTROL:
+            in_mission = self.opts.auto and self.takeoff.mission is not None and self.phase == Phase.PROOF_OF_LIFE
+            if self.streaming and (self.phase == Phase.IN_CONTROL or in_mission):
                 lost = self.supervisor.telemetry_lost(time.monotonic())
-                if lost:
-                    self.trigger_failsafe(lost[0], latency_s=lost[1])
+                if lost:  # in the --auto takeoff too: the node armed the vehicle, it must not wait blind
+                    why = lost[0] if not in_mission else f"{lost[0]} during the --auto mission"
+                    self.trigger_failsafe(why, latency_s=lost[1])
 
     async def heartbeat_loop(self) -> None:
         """1 Hz HEARTBEAT as an onboard controller, so the autopilot and ground stations see the node."""
