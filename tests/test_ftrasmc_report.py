@@ -38,16 +38,21 @@ def test_a_fault_plan_event_is_an_injected_fault_and_no_estimate_means_no_sectio
     assert motor_fault_lines({}) == []
 
 
-def test_over_mavlink_the_estimate_reads_the_true_loss_against_the_thrust_calibration(tmp_path) -> None:
+def test_over_mavlink_the_estimate_reads_the_true_loss_against_the_thrust_calibration(tmp_path, capsys) -> None:
     """The node's hover-thrust estimate takes up part of the collective loss in flight (0.37 -> 0.41);
     read against it the estimate said motor 1 0.75 and the healthy motors 1.10. Against the
-    calibration before the fault it reads the loss the bridge injected."""
-    from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
+    calibration before the fault it reads the loss the bridge injected, in ``report`` and live in the
+    status line ``fly`` (here inside ``sitl``) shows."""
+    import json
+
+    from rasmc_offboard.cli import main
     from rasmc_offboard.onboard import exit_codes
 
-    result, code = run_sitl(SitlOptions(scenario="motor_loss_30", controller="ftrasmc", plant="f450", config="f450",
-                                        instance=159, setpoint="actuator", out_dir=tmp_path))
-    assert code == exit_codes.DONE, result["outcome"]
+    out = tmp_path / "result.json"
+    code = main(["sitl", "--scenario", "motor_loss_30", "--controller", "ftrasmc", "--plant", "f450", "--config",
+                 "f450", "--instance", "159", "--setpoint", "actuator", "--out", str(tmp_path), "--json", str(out)])
+    assert code == exit_codes.DONE
+    result = json.loads(out.read_text())
     (fault,) = result["motor_faults"]["faults"]
     assert fault["named_motor"] == 1
     assert abs(fault["estimate"] - 0.7) < 0.035, fault
@@ -55,3 +60,7 @@ def test_over_mavlink_the_estimate_reads_the_true_loss_against_the_thrust_calibr
     final = result["motor_faults"]["final"]
     assert all(0.95 < final[m] < 1.05 for m in ("m2", "m3", "m4")), final  # uncorrected: 1.10 each
     assert fault["within_tolerance_after_s"] is not None and fault["within_tolerance_after_s"] < 2.0, fault
+    live = [line for line in capsys.readouterr().err.splitlines() if "motors " in line]
+    assert live, "no live motor estimate in the status line"
+    m1, m2, m3, m4 = (float(v) for v in live[-1].split("motors ")[1].split(" |")[0].split())
+    assert abs(m1 - 0.7) < 0.05 and all(0.93 < m < 1.07 for m in (m2, m3, m4)), live[-1]

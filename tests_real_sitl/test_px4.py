@@ -147,3 +147,28 @@ def test_auto_flies_at_the_scenario_height(px4, tmp_path: Path, kind: str) -> No
         pilot.command(400, 0)
     finally:
         node.stop()
+
+
+@pytest.mark.parametrize("controller", ["lqr", "ftrasmc"])
+def test_auto_circle_with_the_position_loop_fitted_to_px4s_attitude_response(px4, tmp_path: Path,
+                                                                              controller: str) -> None:
+    """Before the fit (core/controllers/base.py: inner_loop_scale) LQR and RASMC rang at 0.5-1 Hz on this
+    circle until the oscillation guard handed back. Now the node slows the horizontal loop to PX4's
+    response (1 / MC_ROLL_P + the 0.10 s SIH delay, then the fit at 2.5 s) and flies it to the end."""
+    sitl, pilot = px4
+    pilot.wait("local position", lambda: pilot.position is not None, 60.0)
+    time.sleep(10.0)  # ready to arm about 15 s after boot
+    duration = 20.0
+    node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, f"px4_fit_{controller}", "circle", duration),
+                "--auto", controller=controller)
+    try:
+        code = node.wait(duration + 120.0)
+        summary = node.summary
+        assert code == 0 and summary["outcome"]["reason"] == "done", summary
+        fits = node.events("position_loop_fit")
+        assert fits and fits[0]["scale"] < 1.0, fits
+        errors = tracking_errors(node.steps(), after_s=5.0)
+        assert max(errors) < 0.6 and rms(errors) < 0.3, f"max {max(errors):.3f} m, rms {rms(errors):.3f} m"
+        pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
+    finally:
+        node.stop()

@@ -86,10 +86,21 @@ class ControlTick:
         self.response_samples: list[tuple[float, ...]] | None = []  # until the response is fitted
         self.last_thrust_norm = 0.0
         self.last_velocity: tuple[int, float] | None = None
+        self.hover_at_start: float | None = None  # the hover-thrust estimate when control began
 
     @property
     def started(self) -> bool:
         return self.t0_ms is not None
+
+    def motor_effectiveness(self) -> list[float] | None:
+        """The controller's motor-effectiveness estimate (FT-RASMC), read against the thrust calibration
+        at the start of control: the hover-thrust estimate takes up part of a collective loss in flight,
+        which would otherwise read as the healthy motors gaining (``lab/fault_estimate_report.py``)."""
+        est = self.ctrl.estimates()
+        if "eff_m1" not in est or self.hover_at_start is None or self.hover.hover <= 0.0:
+            return None
+        scale = self.hover_at_start / self.hover.hover
+        return [est[f"eff_m{i}"] * scale for i in (1, 2, 3, 4)]
 
     def scenario_time(self, time_s: float | None) -> float | None:
         """Telemetry time ``time_s`` on the trajectory clock; None before control began."""
@@ -113,6 +124,7 @@ class ControlTick:
             self.yaw_offset = state.psi - scn.initial.yaw_rad
             self.ctrl.reset()
             self.last_position_ms = None
+            self.hover_at_start = self.hover.hover
             self.log.event("control_start", 0.0, position=[state.x, state.y, state.z], origin=list(self.origin))
         return (time_boot_ms - self.t0_ms) / 1000.0
 

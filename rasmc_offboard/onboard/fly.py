@@ -85,6 +85,9 @@ def status_text(node: OffboardNode, since: float) -> tuple[str, tuple[Any, ...]]
         parts.append(f"link: nothing heard from {node.opts.url} for {time.monotonic() - since:.0f} s")
     else:
         parts.append(f"link: {stats.frames_in} in {stats.frames_out} out, {node.stats.telemetry_received} telemetry")
+    motors = node.control.motor_effectiveness() if node.control.started else None
+    if motors is not None:
+        parts.append("motors " + " ".join(f"{eta:.2f}" for eta in motors))
     problem = ""
     if node.supervisor.failsafe.get("reason"):
         problem = f"failsafe: {node.supervisor.failsafe['reason']}"
