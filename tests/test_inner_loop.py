@@ -72,7 +72,11 @@ def test_slowing_scales_the_horizontal_velocity_gain_and_leaves_the_vertical_alo
     assert r == pytest.approx(0.5)
     assert ctrl.position.horizontal_velocity_gain() == pytest.approx(0.5 * before)
     assert ctrl.position.update(0.0, hover, climb).thrust_n == pytest.approx(thrust_before)  # z untouched
-    assert ctrl.fit_inner_loop(0.5 * INNER_LOOP_PHASE_BUDGET_RAD / before) == 1.0  # never speeds up
+    assert ctrl.fit_inner_loop(4.0 * INNER_LOOP_PHASE_BUDGET_RAD / before) == pytest.approx(0.25)
+    assert ctrl.position.horizontal_velocity_gain() == pytest.approx(0.25 * before)
+    # a faster response measured later brings the gains back, but never past the profile's
+    assert ctrl.fit_inner_loop(0.5 * INNER_LOOP_PHASE_BUDGET_RAD / before) == 1.0
+    assert ctrl.position.horizontal_velocity_gain() == pytest.approx(before)
 
 
 def test_lqr_slowed_in_flight_keeps_its_integrators_share_of_the_command() -> None:
@@ -83,7 +87,7 @@ def test_lqr_slowed_in_flight_keeps_its_integrators_share_of_the_command() -> No
         target = pos.update(0.02 * k, state, Reference(z=2.0))
     share = pos.estimates()["pos_int_x"]
     assert share > 0.05
-    pos.slow_horizontal(0.6)
+    pos.scale_horizontal(0.6)
     assert pos.estimates()["pos_int_x"] == pytest.approx(share)
     assert target.roll == pytest.approx(pos.update(4.0, state, Reference(z=2.0)).roll, abs=0.05)
 

@@ -236,8 +236,9 @@ class ControlTick:
             self.fit_position_loop(tau, fitted.effective_s, "identified in flight")
 
     def fit_position_loop(self, tau: float | None, response_s: float, source: str) -> None:
-        """Slow the horizontal position loop to the autopilot's attitude response (lag plus delay), never
-        faster: ``DualLoop.fit_inner_loop``. Only with attitude setpoints (the response is fitted on them)."""
+        """Fit the horizontal position loop to the autopilot's attitude response (lag plus delay), never
+        faster than the profile's: ``DualLoop.fit_inner_loop``. Only with attitude setpoints (the response
+        is fitted on them)."""
         if self.setpoint_kind != "attitude":
             return
         r = self.ctrl.fit_inner_loop(response_s)

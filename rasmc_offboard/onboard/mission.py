@@ -50,6 +50,7 @@ class Step:
     retry_s: float = 1.0
     command: int | None = None  # whose last COMMAND_ACK a failure quotes
     settle_s: float = 0.0  # ``done`` must hold this long without a break (a takeoff's overshoot passes)
+    shows: Callable[[], str] | None = None  # what the vehicle showed, for a failure message
 
 
 class Mission:
@@ -95,7 +96,8 @@ class Mission:
         self.done_since_s = None
         if now_s - self.started_s >= step.timeout_s:
             answer = f" (last COMMAND_ACK: {client.last_ack_name(step.command)})" if step.command is not None else ""
-            self.failure = f"{step.name}: not confirmed within {step.timeout_s:g} s{answer}"
+            shown = f"; {step.shows()}" if step.shows is not None else ""
+            self.failure = f"{step.name}: not confirmed within {step.timeout_s:g} s{answer}{shown}"
         elif self.sent_s is not None and now_s - self.sent_s >= step.retry_s:
             self.sent_s = now_s
             step.send()
@@ -139,17 +141,24 @@ def auto_mission(client: AutopilotClient, autopilot: str, start_height_m: float,
     seen: set[str] = set()
 
     def px4_takeoff_done() -> bool:
-        """PX4 says so (AUTO.TAKEOFF, then Hold), near the height. Its local height drifts on the ground (about
-        1 m in 30 s on SIH) and its Hold wanders (0.6 m, with +-0.3 m/s), so height is checked loosely and the
-        climb rate not at all: the step's settle time lets an overshoot pass."""
+        """PX4 says so (AUTO.TAKEOFF, then Hold), and the vehicle climbed: PX4 ends its takeoff at the
+        AMSL altitude asked for, but its local height drifts on the ground (about 1 m in 30 s on SIH, and
+        the ground is measured before arming) and its Hold wanders (0.6 m, with +-0.3 m/s), so the height
+        is only checked from below and the climb rate not at all. The node's reference starts at the
+        start height above that ground whatever the takeoff reached."""
         seen.add(client.status.mode)
         h = height_above_ground()
         return "AUTO.TAKEOFF" in seen and client.status.mode == modes.hold_mode("px4") and h is not None \
-            and abs(h - start_height_m) <= PX4_TAKEOFF_TOLERANCE_M
+            and h >= start_height_m - PX4_TAKEOFF_TOLERANCE_M
+
+    def height_shown() -> str:
+        h = height_above_ground()
+        return f"mode {client.status.mode}, " + ("height unknown" if h is None else f"{h:.2f} m above the ground")
 
     takeoff_step = Step(f"takeoff to {start_height_m:g} m", send_takeoff,
                         at_height if autopilot != "px4" else px4_takeoff_done,
-                        timeout_s=30.0, retry_s=5.0, command=mavlink.MAV_CMD_NAV_TAKEOFF, settle_s=TAKEOFF_SETTLE_S)
+                        timeout_s=30.0, retry_s=5.0, command=mavlink.MAV_CMD_NAV_TAKEOFF, settle_s=TAKEOFF_SETTLE_S,
+                        shows=height_shown)
     if autopilot == "px4":
         steps = [arm_step(client)]
         if takeoff:

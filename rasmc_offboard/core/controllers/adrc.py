@@ -174,7 +174,7 @@ class AdrcPosition:
     def horizontal_velocity_gain(self) -> float:
         return max(self.pd[0].kd, self.pd[1].kd)
 
-    def slow_horizontal(self, r: float) -> None:
+    def scale_horizontal(self, r: float) -> None:
         for pd in self.pd[:2]:  # the observers keep their bandwidth: they see the measured attitude
             pd.kp, pd.kd = pd.kp * r * r, pd.kd * r
 

@@ -34,9 +34,9 @@ class PositionLoop(Protocol):
         """The loop's feedback gain on the horizontal velocity error (1/s): about its crossover."""
         ...
 
-    def slow_horizontal(self, r: float) -> None:
-        """Make the horizontal closed loop ``r`` times as fast (0 < r <= 1): every feedback gain on
-        ``e^(n)`` times ``r^(order - n)``, integrator states kept so the output does not jump."""
+    def scale_horizontal(self, r: float) -> None:
+        """Make the horizontal closed loop ``r`` times as fast: every feedback gain on ``e^(n)`` times
+        ``r^(order - n)``, integrator states kept so the output does not jump."""
         ...
 
 
@@ -55,6 +55,7 @@ class DualLoop:
     name: str
     position: PositionLoop
     attitude: AttitudeLoop
+    horizontal_scale: float = 1.0  # what ``fit_inner_loop`` applied: 1.0 is the profile's gains
 
     def reset(self) -> None:
         self.position.reset()
@@ -64,11 +65,15 @@ class DualLoop:
         return {**self.position.estimates(), **self.attitude.estimates()}
 
     def fit_inner_loop(self, response_s: float) -> float:
-        """Slow the horizontal position loop to the autopilot's attitude response (lag plus delay);
-        returns the factor applied (1.0: already slow enough). See ``inner_loop_scale``."""
-        r = inner_loop_scale(self.position.horizontal_velocity_gain(), response_s)
-        if r < 1.0:
-            self.position.slow_horizontal(r)
+        """Fit the horizontal position loop to the autopilot's attitude response (lag plus delay): the
+        profile's gains slowed by ``inner_loop_scale``, never made faster than the profile's. Each call
+        replaces the last (a response measured in flight corrects a guess from the parameters, either
+        way); returns the factor now in force."""
+        design_gain = self.position.horizontal_velocity_gain() / self.horizontal_scale
+        r = inner_loop_scale(design_gain, response_s)
+        if r != self.horizontal_scale:
+            self.position.scale_horizontal(r / self.horizontal_scale)
+            self.horizontal_scale = r
         return r
 
 

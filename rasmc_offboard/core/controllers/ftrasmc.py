@@ -232,7 +232,7 @@ class FtRasmcPosition:
         """``c + h`` on the paper's surface (the braking parabola beyond the knee is slower still)."""
         return max(a.c + a.gain for a in self.axes[:2])
 
-    def slow_horizontal(self, r: float) -> None:
+    def scale_horizontal(self, r: float) -> None:
         for axis in self.axes[:2]:  # the observers keep their bandwidth: they see the measured attitude
             axis.c, axis.gain, axis.b = axis.c * r, axis.gain * r, axis.b / r  # b / r: sigma / b times r too
 

@@ -149,7 +149,7 @@ class LqrPosition:
     def horizontal_velocity_gain(self) -> float:
         return max(self.k[0][2], self.k[1][2])
 
-    def slow_horizontal(self, r: float) -> None:
+    def scale_horizontal(self, r: float) -> None:
         for i in (0, 1):
             ki, kp, kd = self.k[i]
             self.k[i] = (ki * r**3, kp * r * r, kd * r)

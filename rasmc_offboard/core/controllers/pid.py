@@ -251,7 +251,7 @@ class PidPosition:
     def horizontal_velocity_gain(self) -> float:
         return max(self.kv[0], self.kv[1])
 
-    def slow_horizontal(self, r: float) -> None:
+    def scale_horizontal(self, r: float) -> None:
         """Position P and velocity P times ``r``, velocity I times ``r^2`` (the integral is already in
         m/s^2, so it carries over); PX4's anti-windup gain follows the velocity P."""
         self.kp = (self.kp[0] * r, self.kp[1] * r, self.kp[2])

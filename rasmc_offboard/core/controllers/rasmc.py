@@ -148,7 +148,7 @@ class RasmcPosition:
         ``sigma_max / b`` more; slowing widens ``b`` by the same factor, but the paper's bound only grows."""
         return max(a.c + a.gain for a in self.axes[:2])
 
-    def slow_horizontal(self, r: float) -> None:
+    def scale_horizontal(self, r: float) -> None:
         for axis in self.axes[:2]:
             axis.c, axis.gain, axis.b = axis.c * r, axis.gain * r, axis.b / r  # b / r: sigma / b times r too
 
