@@ -18,9 +18,12 @@ from typing import Any
 
 from rasmc_offboard.core import config
 from rasmc_offboard.core.controllers.factory import CONTROLLERS
+from rasmc_offboard.core.scenario import PLANT_KINDS
 from rasmc_offboard.onboard import exit_codes
 
 EXIT_BAD_INPUT = exit_codes.REFUSED
+CONFIG_HELP = ("vehicle profile name or YAML (default: paper for the paper plant, f450 for f450, "
+               "rotorpy_hummingbird for rotorpy)")
 
 
 def _command_line(argv: Sequence[str]) -> str:
@@ -247,8 +250,9 @@ def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def _add_experiment_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", required=True, help="shipped scenario name (e.g. paper_helix) or a YAML path")
-    p.add_argument("--plant", choices=("paper", "f450"), help="plant to fly (default: the scenario's)")
-    p.add_argument("--config", help="vehicle profile name or YAML (default: paper for the paper plant, f450 for f450)")
+    p.add_argument("--plant", choices=PLANT_KINDS, help="plant to fly (default: the scenario's; rotorpy needs the "
+                                                        "rotorpy extra)")
+    p.add_argument("--config", help=CONFIG_HELP)
     p.add_argument("--json", metavar="FILE", help="write the metrics JSON here")
     p.add_argument("--out", metavar="DIR", help="write PNG figures here")
 
@@ -270,7 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("paper-figures", help="the paper's Figures 3-8 (and error against time) from offline runs")
     p.add_argument("--scenario", default="paper_helix")
-    p.add_argument("--plant", choices=("paper", "f450"), help="plant to fly (default: the scenario's)")
+    p.add_argument("--plant", choices=PLANT_KINDS, help="plant to fly (default: the scenario's)")
     p.add_argument("--config", default="paper_tuned", help="vehicle profile (default: paper_tuned)")
     p.add_argument("--controllers", nargs="+", choices=CONTROLLERS, default=["rasmc", "ftrasmc", "adrc", "lqr"])
     p.add_argument("--out", required=True, metavar="DIR", help="write the PNG figures here")
@@ -333,8 +337,9 @@ def build_parser() -> argparse.ArgumentParser:
     which = p.add_mutually_exclusive_group()
     which.add_argument("--controller", choices=CONTROLLERS, default="rasmc")
     which.add_argument("--controllers", nargs="+", choices=CONTROLLERS, help="several controllers, same draws")
-    p.add_argument("--plant", choices=("paper", "f450"), help="plant to fly (default: the scenario's)")
-    p.add_argument("--config", help="vehicle profile name or YAML (default: paper for the paper plant, f450 for f450)")
+    p.add_argument("--plant", choices=PLANT_KINDS, help="plant to fly (default: the scenario's; rotorpy needs the "
+                                                        "rotorpy extra)")
+    p.add_argument("--config", help=CONFIG_HELP)
     p.add_argument("--only-run", type=int, metavar="K", help="fly run K alone (the same draw as in the campaign)")
     p.add_argument("--json", metavar="FILE", help="write summary, worst cases and every run here")
     p.add_argument("--out", metavar="DIR", help="write campaign.md and histograms here (--only-run: the run's figures)")

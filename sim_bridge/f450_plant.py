@@ -47,33 +47,7 @@ from sim_bridge.wind import WindField
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
 
-# Per-motor fault effect: (thrust scale, thrust offset N, speed-command gain, lag on?)
-Effect = tuple[float, float, float, bool]
-HEALTHY: Effect = (1.0, 0.0, 1.0, True)
-
-
 FAULT_KINDS = {"loss": 0.0, "bias": 1.0, "stuck": 2.0, "off": 3.0}
-
-
-def _motor_effects(faults: list[MotorFault], ts: float | None) -> tuple[Effect, ...]:
-    """What the motor faults active at scenario time ``ts`` do to each of the four motors."""
-    effects = [HEALTHY] * 4
-    if ts is None:
-        return tuple(effects)
-    for f in faults:
-        if not f.active(ts):
-            continue
-        scale, offset, gain, lag = effects[f.motor - 1]
-        if f.kind == "loss":
-            scale *= f.effectiveness
-        elif f.kind == "bias":
-            offset += f.bias_n
-        elif f.kind == "stuck":
-            lag = False
-        else:  # off
-            scale, offset, gain = 0.0, 0.0, 0.0
-        effects[f.motor - 1] = (scale, offset, gain, lag)
-    return tuple(effects)
 
 
 def _fault_rows(faults: list[MotorFault]) -> np.ndarray:
@@ -85,7 +59,7 @@ def _fault_rows(faults: list[MotorFault]) -> np.ndarray:
 
 @njit(cache=True)
 def _effects_at(rows: np.ndarray, ts: float, b: float, lag: float, out: np.ndarray) -> None:
-    """``_motor_effects`` compiled: per motor ``(b scale, thrust offset, speed gain, lag)`` at scenario
+    """``perturbations.motor_effects`` compiled: per motor ``(b scale, thrust offset, speed gain, lag)`` at scenario
     time ``ts`` (NaN: before the origin, all healthy)."""
     for i in range(4):
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = 1.0, 0.0, 1.0, 1.0

@@ -1,8 +1,10 @@
 """The scenario's timed disturbances and actuator faults, as functions of plant time.
 
-Both plants read them here so that a scenario means the same thing on either: the paper's
-``d_i`` are accelerations added per axis, and its actuator fault ``U_r = beta_r U_r^a + f_r``
-(paper Eq. 19) acts on the commanded inputs. Scenario time 0 is ``origin_s`` of plant time
+Every plant reads them here so that a scenario means the same thing on each: the paper's
+``d_i`` are accelerations added per axis, its actuator fault ``U_r = beta_r U_r^a + f_r``
+(paper Eq. 19) acts on the commanded inputs, and a motor fault (``motor_effects``) says what
+happens to one rotor of a quad X by PX4 number, for a plant with rotors to map onto its own.
+Scenario time 0 is ``origin_s`` of plant time
 (offline: 0; in SITL: the moment the vehicle first enters OFFBOARD). Before the origin is set
 nothing is applied.
 """
@@ -13,9 +15,36 @@ import math
 
 import numpy as np
 
-from rasmc_offboard.core.scenario import ALL_AXES, ALL_INPUTS, Scenario
+from rasmc_offboard.core.scenario import ALL_AXES, ALL_INPUTS, MotorFault, Scenario
 
 ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+# Per-motor fault effect: (thrust scale, thrust offset N, speed-command gain, lag on?)
+Effect = tuple[float, float, float, bool]
+HEALTHY: Effect = (1.0, 0.0, 1.0, True)
+
+
+def motor_effects(faults: list[MotorFault], ts: float | None) -> tuple[Effect, ...]:
+    """What the motor faults active at scenario time ``ts`` do to each of the four motors (PX4 order):
+    ``loss`` scales the rotor's thrust (and so its yaw reaction), ``bias`` adds thrust, ``stuck`` holds
+    its speed (no lag towards the command), ``off`` removes its thrust and commands it to stop."""
+    effects = [HEALTHY] * 4
+    if ts is None:
+        return tuple(effects)
+    for f in faults:
+        if not f.active(ts):
+            continue
+        scale, offset, gain, lag = effects[f.motor - 1]
+        if f.kind == "loss":
+            scale *= f.effectiveness
+        elif f.kind == "bias":
+            offset += f.bias_n
+        elif f.kind == "stuck":
+            lag = False
+        else:  # off
+            scale, offset, gain = 0.0, 0.0, 0.0
+        effects[f.motor - 1] = (scale, offset, gain, lag)
+    return tuple(effects)
 
 
 class Perturbations:

@@ -65,3 +65,21 @@ class F450Params:
         if 4.0 * b * self.rotor_speed_min_rad_s**2 >= weight:
             return [("rotor_speed_min_rad_s", f"four rotors at idle already lift the weight ({weight:.2f} N)")]
         return []
+
+
+@dataclass(frozen=True)
+class RotorpyParams:
+    """rotorpy's ``Multirotor`` with one of its own airframes (``rotorpy.vehicles.<airframe>_params``).
+
+    The airframe's numbers are rotorpy's; the scales are the model error a campaign draws (1 = as shipped):
+    mass, each principal inertia, and every aerodynamic coefficient (parasitic drag, rotor drag, induced
+    inflow, translational lift). ``sim_bridge/rotorpy_plant.py`` builds the plant; ``docs/plants.md`` says how.
+    """
+
+    airframe: str = "hummingbird"
+    mass_scale: float = field(default=1.0, metadata=bounds(gt=0.0))
+    inertia_scale: Vec3 = field(default=(1.0, 1.0, 1.0), metadata=bounds(gt=0.0))
+    aero_scale: float = field(default=1.0, metadata=bounds(ge=0.0))
+    aero: bool = True
+    gravity_mps2: float = field(default=9.81, metadata=bounds(gt=0.0))
+    sensor_noise: SensorNoise = field(default_factory=SensorNoise)

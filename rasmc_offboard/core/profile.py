@@ -20,7 +20,7 @@ from rasmc_offboard.core.controllers.ftrasmc import FtRasmcGains
 from rasmc_offboard.core.controllers.lqr import LqrGains
 from rasmc_offboard.core.controllers.pid import PidGains
 from rasmc_offboard.core.controllers.rasmc import RasmcGains
-from rasmc_offboard.core.plant_params import F450Params, PaperPlantParams
+from rasmc_offboard.core.plant_params import F450Params, PaperPlantParams, RotorpyParams
 from rasmc_offboard.core.safety import SafetyConfig
 
 Vec3 = tuple[float, float, float]
@@ -100,6 +100,7 @@ class Plants:
 
     paper: PaperPlantParams | None = None
     f450: F450Params | None = None
+    rotorpy: RotorpyParams | None = None
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,9 @@ Axis = Literal["x", "y", "z", "roll", "pitch", "yaw"]
 Input = Literal["thrust", "roll", "pitch", "yaw"]
 ALL_AXES: tuple[Axis, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 ALL_INPUTS: tuple[Input, ...] = ("thrust", "roll", "pitch", "yaw")
+# The shipped plants (``sim_bridge/plant.py`` builds them): what ``--plant`` and a scenario's ``plant`` may name.
+PlantKind = Literal["paper", "f450", "rotorpy"]
+PLANT_KINDS: tuple[PlantKind, ...] = ("paper", "f450", "rotorpy")
 
 
 @dataclass(frozen=True)
@@ -71,7 +74,9 @@ class ActuatorFault(Window):
 
 @dataclass(frozen=True)
 class MotorFault(Window):
-    """One motor of the F450 (PX4 numbering 1-4): loss of effectiveness, thrust bias, stuck, or off."""
+    """One rotor of a quad X, by PX4 numbering 1-4 (front-right, rear-left, front-left, rear-right): loss of
+    effectiveness (its thrust and yaw reaction scaled), thrust bias, stuck at its speed, or off. Each plant
+    with rotors maps the number to its own rotor by position (``docs/plants.md``)."""
 
     motor: int = field(default=1, metadata=bounds(ge=1, le=4))
     kind: Literal["loss", "bias", "stuck", "off"] = "loss"
@@ -90,7 +95,9 @@ class Gust:
 
 @dataclass(frozen=True)
 class Wind:
-    """Wind velocity in the inertial frame; drag acts on the air-relative velocity (F450 plant)."""
+    """Wind velocity in the inertial frame (ENU, m/s): the air the vehicle flies in. Each plant's own
+    aerodynamics acts on the air-relative velocity (F450: its drag; rotorpy: its drag and rotor aerodynamics);
+    the paper plant has no air model and ignores it."""
 
     steady_mps: Vec3 = (0.0, 0.0, 0.0)
     gusts: list[Gust] = field(default_factory=list)
@@ -176,7 +183,7 @@ class Scenario:
     name: str
     duration_s: float = field(metadata=bounds(gt=0.0))
     trajectory: Trajectory
-    plant: Literal["paper", "f450"] = "paper"
+    plant: PlantKind = "paper"
     description: str = ""
     initial: Initial = field(default_factory=Initial)
     phases: list[Phase] = field(default_factory=list)

@@ -4,16 +4,20 @@ What one run draws (U = uniform), on top of the scenario's trajectory, phases an
 
 - **Model error**: the true plant differs from the controller's nominal ``vehicle``: mass x U(0.9, 1.1),
   each inertia x U(0.8, 1.2), each drag coefficient x log-U(0.5, 2). The controller keeps the profile's
-  nominal numbers; only the plant section (``profile.plant.paper`` / ``profile.plant.f450``) changes.
+  nominal numbers; only the plant section (``profile.plant.paper`` / ``.f450`` / ``.rotorpy``) changes.
+  rotorpy: mass and inertia scales as drawn, and the first drag draw scales all of its aerodynamic
+  coefficients together. A plant registered from outside gets no model error (its parameters are its own).
 - **Fault** (replaces the scenario's own faults): at U(0.25, 0.75) x duration, one of three kinds on one
   target. Paper plant (paper Eq. 19; no motors, so the target is an input channel thrust/roll/pitch/yaw):
   loss of 10-50 % effectiveness, a constant bias of 0.5-2 N or N m either sign, or an oscillating bias
-  of amplitude 0.5-2 at 0.5-3 Hz (the paper's own fault is 2 sin(3 pi t)). F450 (a motor 1-4): loss of
+  of amplitude 0.5-2 at 0.5-3 Hz (the paper's own fault is 2 sin(3 pi t)). Plants with rotors (F450, rotorpy,
+  registered ones; a motor 1-4 by PX4 number, ``MotorFault``): loss of
   10-50 %, a thrust bias of 0.3-1.5 N either sign, or stuck at its speed. ``off`` is not drawn: none of
   the four controllers can fly a quadrotor on three rotors, so it would be a constant, not a sample.
 - **Wind** (added to the scenario's own): steady U(0, 5) m/s and one 1-cosine gust of U(0, 4) m/s, each
-  in a random horizontal direction, the gust U(1, 3) s long starting at U(0.1, 0.9) x duration; F450
-  also turbulence U(0, 0.3) m/s. The F450 feels wind through its drag on the air-relative velocity.
+  in a random horizontal direction, the gust U(1, 3) s long starting at U(0.1, 0.9) x duration; plants
+  with air also turbulence U(0, 0.3) m/s. The F450 feels wind through its drag on the
+  air-relative velocity, rotorpy through its own aerodynamics.
   The paper plant has no air: its drag (0.02 N s/m) would make any wind negligible, so wind enters as
   the paper's own disturbance channel d_i, the acceleration the F450's linear drag gives per m/s
   (``WIND_ACCEL_PER_MPS``), so that one draw means the same wind on both plants.
@@ -39,7 +43,10 @@ attaches to an existing cluster (``dask scheduler``/``dask worker``, SSH, Kubern
 dask-jobqueue) with no code change; its ``LocalCluster`` runs the same path on one machine, which is how
 it is tested; and it is a pip install of pure Python. Ray would serve too, but brings its own runtime
 (GCS server, raylets, shared-memory object store) to install, secure and test for the same map;
-``--executor ray`` is refused with that reason. Workers of a remote cluster need this package installed.
+``--executor ray`` is refused with that reason. Workers of a remote cluster need this package installed
+(and, for ``--plant rotorpy``, the ``rotorpy`` extra). Every campaign flies each draw through
+``run_offline``, whatever the plant: the vectorised twin (``campaign_vector.py``) covers the paper plant
+with RASMC only and is a benchmark, not an executor.
 """
 
 from __future__ import annotations
@@ -264,7 +271,9 @@ def _paper_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tupl
     return scenario, dataclasses.replace(spec.profile, plant=dataclasses.replace(spec.profile.plant, paper=plant))
 
 
-def _f450_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tuple[Scenario, Profile]:
+def _rotor_scenario(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> Scenario:
+    """The drawn motor fault and wind in plant-neutral terms (a rotor by PX4 number, the air in ENU), for
+    any plant with rotors and aerodynamics (F450, rotorpy, a registered one)."""
     kind, motor = MOTOR_FAULTS[d.kind], d.target + 1
     fault.update(kind=kind, target=f"motor {motor}")
     if kind == "loss":
@@ -279,8 +288,12 @@ def _f450_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tuple
         w, steady_mps=(w.steady_mps[0] + steady[0], w.steady_mps[1] + steady[1], w.steady_mps[2]),
         gusts=[*w.gusts, Gust(start_s=d.gust_t, duration_s=d.gust_s, peak_mps=(peak[0], peak[1], 0.0))],
         turbulence_std_mps=w.turbulence_std_mps + d.turbulence)
-    scenario = dataclasses.replace(base, actuator_faults=[], motor_faults=[motor_fault], wind=air,
-                                   sensor_noise=False, seed=d.noise_seed)
+    return dataclasses.replace(base, actuator_faults=[], motor_faults=[motor_fault], wind=air,
+                               sensor_noise=False, seed=d.noise_seed)
+
+
+def _f450_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tuple[Scenario, Profile]:
+    scenario = _rotor_scenario(spec, d, fault)
     p = spec.profile.plant.f450
     if p is None:
         raise InputError(f"profile '{spec.profile.name}' has no plant.f450 section; use config/f450.yaml")
@@ -291,11 +304,32 @@ def _f450_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tuple
     return scenario, dataclasses.replace(spec.profile, plant=dataclasses.replace(spec.profile.plant, f450=plant))
 
 
+def _rotorpy_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tuple[Scenario, Profile]:
+    """As the F450's; rotorpy's aerodynamic coefficients all take the first drag draw (one scale for them all)."""
+    scenario = _rotor_scenario(spec, d, fault)
+    p = spec.profile.plant.rotorpy
+    if p is None:
+        raise InputError(f"profile '{spec.profile.name}' has no plant.rotorpy section; "
+                         "use config/rotorpy_hummingbird.yaml")
+    plant = dataclasses.replace(p, mass_scale=p.mass_scale * d.mass, inertia_scale=_scaled(p.inertia_scale, d.inertia),
+                                aero_scale=p.aero_scale * d.drag[0])
+    return scenario, dataclasses.replace(spec.profile, plant=dataclasses.replace(spec.profile.plant, rotorpy=plant))
+
+
+def _registered_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tuple[Scenario, Profile]:
+    """A plant registered from outside: the plant-neutral fault and wind, and no model error (its
+    parameters are its own business)."""
+    return _rotor_scenario(spec, d, fault), spec.profile
+
+
+WORLDS = {"paper": _paper_world, "f450": _f450_world, "rotorpy": _rotorpy_world}
+
+
 def draw_run(spec: CampaignSpec, index: int) -> Draw:
     """Run ``index``'s world, from ``default_rng([seed, index])`` alone (module docstring)."""
     d = _Numbers.draw(np.random.default_rng([spec.seed, index]), spec.scenario.duration_s)
     fault: dict[str, Any] = {"t_s": d.fault_t}
-    world = _paper_world if spec.plant == "paper" else _f450_world
+    world = WORLDS.get(spec.plant, _registered_world)
     scenario, profile = world(spec, d, fault)
     loops = spec.profile.loops
     period_s = steps_per(loops.attitude_hz, loops.physics_dt_s) * loops.physics_dt_s
@@ -304,7 +338,7 @@ def draw_run(spec: CampaignSpec, index: int) -> Draw:
         "fault": fault,
         "wind": {"steady_mps": d.wind, "direction_rad": d.wind_dir, "gust_peak_mps": d.gust,
                  "gust_direction_rad": d.gust_dir, "gust_start_s": d.gust_t, "gust_duration_s": d.gust_s,
-                 "turbulence_std_mps": d.turbulence if spec.plant == "f450" else 0.0},
+                 "turbulence_std_mps": d.turbulence if spec.plant != "paper" else 0.0},
         "sensor_noise_scale": d.noise_scale, "latency_ms": d.latency * period_s * 1000.0, "noise_seed": d.noise_seed,
     }
     return Draw(scenario, profile, summary, d.sensor_sigma(), d.latency, d.noise_seed)

@@ -11,26 +11,32 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from rasmc_offboard.core.config import InputError
 from rasmc_offboard.core.profile import Profile, load_profile
 from rasmc_offboard.core.scenario import Scenario, load_scenario
 from rasmc_offboard.lab import metrics
 from rasmc_offboard.lab.flight_record import FlightRecord
 from rasmc_offboard.lab.offline import Progress, run_offline
+from sim_bridge.plant import Plant
 
-DEFAULT_PROFILE = {"paper": "paper", "f450": "f450"}
+DEFAULT_PROFILE = {"paper": "paper", "f450": "f450", "rotorpy": "rotorpy_hummingbird"}
 
 
 @dataclass
 class Experiment:
+    """What ``simulate`` flies: ``plant`` is a registered kind or a ready ``Plant`` object (flown as it is)."""
+
     scenario: Scenario
     profile: Profile
-    plant: str
+    plant: str | Plant
 
 
 def prepare(scenario: str, plant: str | None, config: str | None) -> Experiment:
     """Load the scenario and the profile (``--config``, else the plant's shipped default)."""
     scn = load_scenario(scenario)
     plant_kind = plant or scn.plant
+    if config is None and plant_kind not in DEFAULT_PROFILE:
+        raise InputError(f"plant '{plant_kind}' has no shipped profile: name one with --config")
     profile = load_profile(config or DEFAULT_PROFILE[plant_kind])
     return Experiment(scn, profile, plant_kind)
 

@@ -18,7 +18,7 @@ from rasmc_offboard.core.scenario import Scenario
 from rasmc_offboard.core.trajectories import make_trajectory
 from rasmc_offboard.core.types import VehicleState
 from rasmc_offboard.lab.flight_record import FlightRecord
-from sim_bridge.plant import make_plant
+from sim_bridge.plant import Plant, make_plant
 
 Progress = Callable[[float], None]
 Sensor = Callable[[VehicleState], VehicleState]
@@ -35,17 +35,24 @@ def steps_per(rate_hz: float, dt_s: float) -> int:
     return max(1, round(1.0 / (rate_hz * dt_s)))
 
 
-def run_offline(scenario: Scenario, profile: Profile, controller: str, plant_kind: str | None = None,
+def plant_name(plant: Plant) -> str:
+    """What a record calls a plant object: its ``kind`` if it has one, else its class name."""
+    return str(getattr(plant, "kind", type(plant).__name__))
+
+
+def run_offline(scenario: Scenario, profile: Profile, controller: str, plant: str | Plant | None = None,
                 progress: Progress | None = None, *, sensor: Sensor | None = None,
                 estimates: bool = True) -> OfflineResult:
-    """Fly ``scenario`` with ``controller`` on ``plant_kind`` (default: the scenario's plant).
+    """Fly ``scenario`` with ``controller`` on ``plant``: a registered kind (default: the scenario's),
+    built by ``make_plant`` from the profile and scenario, or any object implementing the ``Plant``
+    protocol, flown as it is (reset to the scenario's start first).
 
     Optional, for campaigns: ``sensor`` maps each measured state to what the controller sees
     (e.g. a delay line for latency); ``estimates=False`` records no per-step adaptive estimates
     (a campaign needs only the errors, and recording them is a quarter of a run's cost).
     """
-    plant_name = plant_kind or scenario.plant
-    plant = make_plant(plant_name, profile, scenario)
+    if plant is None or isinstance(plant, str):
+        plant = make_plant(plant or scenario.plant, profile, scenario)
     plant.reset(scenario.initial.position_m, scenario.initial.yaw_rad)
     ctrl = make_controller(controller, profile)
     ctrl.reset()
@@ -54,7 +61,7 @@ def run_offline(scenario: Scenario, profile: Profile, controller: str, plant_kin
     att_steps = steps_per(profile.loops.attitude_hz, dt)
     pos_every = max(1, steps_per(profile.loops.position_hz, dt) // att_steps)
     total = round(scenario.duration_s / (att_steps * dt))
-    record = FlightRecord(scenario.name, controller, plant_name)
+    record = FlightRecord(scenario.name, controller, plant_name(plant))
     target = None
     started = time.perf_counter()
     for k in range(total + 1):
