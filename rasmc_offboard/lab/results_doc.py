@@ -7,6 +7,7 @@ need the node and the bridge, the disturbance-rejection sweep defined here, ``ca
 (``campaign_cli.campaign_command``) and ``bench`` (``run_benchmarks``). Offline runs, campaigns and
 lockstep SITL are deterministic (fixed seeds); realtime SITL and timings vary within their noise.
 ``--quick`` (small campaigns, quick bench) is for checking this generator, never for the committed doc.
+``--only rotorpy`` regenerates the rotorpy section (``results_rotorpy``) alone, in the existing document.
 """
 
 from __future__ import annotations
@@ -34,13 +35,14 @@ from rasmc_offboard.core.scenario import (
     load_scenario,
     shipped_scenarios,
 )
+from rasmc_offboard.lab import results_rotorpy
 from rasmc_offboard.lab.campaign_cli import campaign_command, write_histograms
 from rasmc_offboard.lab.experiment import metrics_table, prepare, simulate
 from rasmc_offboard.lab.flight_record import FlightRecord
 from rasmc_offboard.lab.offline import run_offline
 
 COMMAND = "make results"
-PROFILE_FOR = {"paper": "paper_tuned", "f450": "f450"}
+PROFILE_FOR = {"paper": "paper_tuned", "f450": "f450", "rotorpy": "rotorpy_hummingbird"}
 TELEMETRY_INSTANCE, OVERRIDE_INSTANCE = 83, 84  # clear of the tests' ports (bench.py)
 SWEEP_HZ = (0.2, 0.35, 0.6, 1.0, 1.5, 2.5, 4.0, 6.0, 10.0)
 BASELINES = ("adrc", "lqr", "pid")
@@ -185,6 +187,7 @@ class Measured:
     sweeps: dict[str, dict[str, dict[str, Any]]]
     sitl: dict[str, list[dict[str, Any]]]
     campaigns: list[tuple[str, dict[str, Any], str]]
+    rotorpy: results_rotorpy.RotorpyResults
     bench: dict[str, Any]
 
 
@@ -468,8 +471,9 @@ def measure(quick: bool, figures: Path) -> Measured:
                                 command)
         campaigns.append((command, {**out.data["campaign"], "text": out.text, "results": out.data["results"]},
                           f"{figures.name}/{path.name}"))
+    rotorpy = results_rotorpy.measure(quick, log)
     log("results: bench")
-    return Measured(setups, sweeps, sitl, campaigns, run_benchmarks(quick=quick, log=log))
+    return Measured(setups, sweeps, sitl, campaigns, rotorpy, run_benchmarks(quick=quick, log=log))
 
 
 def render(m: Measured, quick: bool) -> str:
@@ -482,7 +486,8 @@ def render(m: Measured, quick: bool) -> str:
     if quick:
         lines += ["**QUICK RUN (`--quick`): small campaigns and a quick bench, for checking the generator. These are "
                   "not the numbers to commit.**", ""]
-    lines += claims_section(m) + comparison_section(m) + sweep_section(m) + campaign_section(m) + speed_section(m)
+    lines += (claims_section(m) + comparison_section(m) + sweep_section(m) + campaign_section(m)
+              + results_rotorpy.section(m.rotorpy) + speed_section(m))
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -491,8 +496,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/results.md", help="the document (figures go beside it, in results/)")
     parser.add_argument("--quick", action="store_true", help="small campaigns and a quick bench (not for committing)")
+    parser.add_argument("--only", choices=("rotorpy",),
+                        help="regenerate this one section of the existing document, in place")
     args = parser.parse_args(argv)
     out = Path(args.out)
+    if args.only == "rotorpy":
+        measured_rotorpy = results_rotorpy.measure(args.quick, lambda line: print(line, file=sys.stderr, flush=True))
+        out.write_text(results_rotorpy.replace_section(out.read_text(), results_rotorpy.section(measured_rotorpy)))
+        print(f"wrote {out} (section {results_rotorpy.HEADING[3:]})")
+        return 0
     measured = measure(args.quick, out.parent / "results")
     out.write_text(render(measured, args.quick))
     print(f"wrote {out}")

@@ -37,6 +37,9 @@ READY_PREFIX = b"rasmc-sim-bridge ready:"
 MAX_INSTANCE = 400  # the bridge's --instance range: ports 14540+N, 14580+N, 18570+N
 
 
+BRIDGE_PLANTS = ("paper", "f450")  # its simulated autopilot knows their true mass and mixer (sim_bridge/autopilot.py)
+
+
 class SitlError(RuntimeError):
     """The SITL run itself failed (the bridge did not start or did not answer)."""
 
@@ -110,6 +113,9 @@ def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int
     check_instance(opts.instance)
     scenario = load_scenario(opts.scenario)
     plant = opts.plant or scenario.plant
+    if plant not in BRIDGE_PLANTS:
+        raise InputError(f"the SITL bridge flies the {' and '.join(BRIDGE_PLANTS)} plants; '{plant}' flies offline "
+                         "only (sim, compare, campaign; docs/plants.md)")
     config = resolve_profile_path(opts.config or DEFAULT_PROFILE[plant])
     profile = load_profile(str(config))
     out = Path(opts.out_dir)
