@@ -4,9 +4,8 @@ Every plant reads them here so that a scenario means the same thing on each: the
 ``d_i`` are accelerations added per axis, its actuator fault ``U_r = beta_r U_r^a + f_r``
 (paper Eq. 19) acts on the commanded inputs, and a motor fault (``motor_effects``) says what
 happens to one rotor of a quad X by PX4 number, for a plant with rotors to map onto its own.
-Scenario time 0 is ``origin_s`` of plant time
-(offline: 0; in SITL: the moment the vehicle first enters OFFBOARD). Before the origin is set
-nothing is applied.
+Scenario time 0 is ``origin_s`` of plant time (offline: 0; in SITL: the moment the vehicle first
+enters OFFBOARD). Before the origin is set nothing is applied.
 """
 
 from __future__ import annotations

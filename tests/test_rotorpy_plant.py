@@ -231,12 +231,28 @@ def test_every_controller_flies_every_case_on_rotorpy(case: str, controller: str
 
 # --- a campaign, and a plant from outside ------------------------------------------------------------------
 
+def short_hover(tmp_path: Path, duration_s: float = 4.0) -> Path:
+    path = tmp_path / "short_hover.yaml"
+    path.write_text(f"name: short_hover\nplant: rotorpy\nduration_s: {duration_s}\n"
+                    "trajectory: {kind: hover, center_m: [0, 0, 2]}\ninitial: {position_m: [0, 0, 2]}\n"
+                    f"phases: [{{name: hold, start_s: 0.5, end_s: {duration_s}}}]\n")
+    return path
+
+
+def test_sim_flies_rotorpy_with_its_profile_and_sitl_refuses_it(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path, out = short_hover(tmp_path, 1.0), tmp_path / "sim.json"
+    assert cli.main(["sim", "--scenario", str(path), "--plant", "rotorpy", "--controller", "lqr",
+                     "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert (data["plant"], data["profile"]) == ("rotorpy", "rotorpy_hummingbird")
+    assert data["phases"]["hold"]["pos_err_max_m"] < 0.01
+    assert cli.main(["sitl", "--scenario", str(path), "--instance", "210"]) == 2  # refused before any port opens
+    assert "'rotorpy' flies offline only" in capsys.readouterr().err
+
+
 @pytest.mark.timeout(300)
 def test_a_small_campaign_flies_on_rotorpy(tmp_path: Path) -> None:
-    path = tmp_path / "short_hover.yaml"
-    path.write_text("name: short_hover\nplant: rotorpy\nduration_s: 4.0\n"
-                    "trajectory: {kind: hover, center_m: [0, 0, 2]}\ninitial: {position_m: [0, 0, 2]}\n"
-                    "phases: [{name: hold, start_s: 0.5, end_s: 4.0}]\n")
+    path = short_hover(tmp_path)
     out = tmp_path / "campaign.json"
     assert cli.main(["campaign", "--scenario", str(path), "--plant", "rotorpy", "--runs", "2", "--seed", "3",
                      "--workers", "1", "--controllers", "ftrasmc", "pid", "--json", str(out)]) == 0
