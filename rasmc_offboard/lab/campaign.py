@@ -12,7 +12,8 @@ What one run draws (U = uniform), on top of the scenario's trajectory, phases an
   loss of 10-50 % effectiveness, a constant bias of 0.5-2 N or N m either sign, or an oscillating bias
   of amplitude 0.5-2 at 0.5-3 Hz (the paper's own fault is 2 sin(3 pi t)). Plants with rotors (F450, rotorpy,
   registered ones; a motor 1-4 by PX4 number, ``MotorFault``): loss of
-  10-50 %, a thrust bias of 0.3-1.5 N either sign, or stuck at its speed. ``off`` is not drawn: none of
+  10-50 %, a thrust bias of 0.3-1.5 N either sign (on the F450; other plants scale it by their hover thrust
+  per rotor over the F450's, ``_bias_scale``), or stuck at its speed. ``off`` is not drawn: none of
   the four controllers can fly a quadrotor on three rotors, so it would be a constant, not a sample.
 - **Wind** (added to the scenario's own): steady U(0, 5) m/s and one 1-cosine gust of U(0, 4) m/s, each
   in a random horizontal direction, the gust U(1, 3) s long starting at U(0.1, 0.9) x duration; plants
@@ -92,7 +93,8 @@ FAULT_TIME_FRACTION = (0.25, 0.75)
 LOSS = (0.1, 0.5)  # fraction of effectiveness lost
 PAPER_BIAS = (0.5, 2.0)  # N or N m
 PAPER_OSCILLATION_HZ = (0.5, 3.0)
-MOTOR_BIAS_N = (0.3, 1.5)
+MOTOR_BIAS_N = (0.3, 1.5)  # on the F450: 8-41 % of its 3.68 N hover thrust per rotor
+F450_ROTOR_HOVER_N = 1.5 * 9.81 / 4.0  # config/f450.yaml's mass: what MOTOR_BIAS_N is relative to
 WIND_MPS = 5.0
 GUST_MPS = 4.0
 GUST_S = (1.0, 3.0)
@@ -271,15 +273,16 @@ def _paper_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tupl
     return scenario, dataclasses.replace(spec.profile, plant=dataclasses.replace(spec.profile.plant, paper=plant))
 
 
-def _rotor_scenario(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> Scenario:
+def _rotor_scenario(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any], bias_scale: float = 1.0) -> Scenario:
     """The drawn motor fault and wind in plant-neutral terms (a rotor by PX4 number, the air in ENU), for
-    any plant with rotors and aerodynamics (F450, rotorpy, a registered one)."""
+    any plant with rotors and aerodynamics (F450, rotorpy, a registered one). ``bias_scale`` carries the
+    F450's thrust-bias range to another vehicle's hover thrust (``_bias_scale``)."""
     kind, motor = MOTOR_FAULTS[d.kind], d.target + 1
     fault.update(kind=kind, target=f"motor {motor}")
     if kind == "loss":
         fault["effectiveness"] = 1.0 - d.within(LOSS)
     elif kind == "bias":
-        fault["bias_n"] = d.sign * d.within(MOTOR_BIAS_N)
+        fault["bias_n"] = d.sign * d.within(MOTOR_BIAS_N) * bias_scale
     motor_fault = MotorFault(start_s=d.fault_t, motor=motor, kind=kind,  # type: ignore[arg-type]
                              effectiveness=fault.get("effectiveness", 1.0), bias_n=fault.get("bias_n", 0.0))
     base, w = spec.scenario, spec.scenario.wind
@@ -304,9 +307,16 @@ def _f450_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tuple
     return scenario, dataclasses.replace(spec.profile, plant=dataclasses.replace(spec.profile.plant, f450=plant))
 
 
+def _bias_scale(profile: Profile) -> float:
+    """The nominal vehicle's hover thrust per rotor over the F450's: a thrust bias draws the same fraction of
+    hover thrust on any vehicle (1.5 N on a 0.5 kg Hummingbird would be 122 % of a rotor's hover thrust)."""
+    v = profile.vehicle
+    return v.mass_kg * v.gravity_mps2 / 4.0 / F450_ROTOR_HOVER_N
+
+
 def _rotorpy_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tuple[Scenario, Profile]:
     """As the F450's; rotorpy's aerodynamic coefficients all take the first drag draw (one scale for them all)."""
-    scenario = _rotor_scenario(spec, d, fault)
+    scenario = _rotor_scenario(spec, d, fault, _bias_scale(spec.profile))
     p = spec.profile.plant.rotorpy
     if p is None:
         raise InputError(f"profile '{spec.profile.name}' has no plant.rotorpy section; "
@@ -319,7 +329,7 @@ def _rotorpy_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tu
 def _registered_world(spec: CampaignSpec, d: _Numbers, fault: dict[str, Any]) -> tuple[Scenario, Profile]:
     """A plant registered from outside: the plant-neutral fault and wind, and no model error (its
     parameters are its own business)."""
-    return _rotor_scenario(spec, d, fault), spec.profile
+    return _rotor_scenario(spec, d, fault, _bias_scale(spec.profile)), spec.profile
 
 
 WORLDS = {"paper": _paper_world, "f450": _f450_world, "rotorpy": _rotorpy_world}

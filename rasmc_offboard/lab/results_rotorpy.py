@@ -18,14 +18,17 @@ from rasmc_offboard.lab.experiment import metrics_table, prepare, simulate
 
 HEADING = "## rotorpy: a third-party plant"
 PROFILE = "rotorpy_hummingbird"
-# Scenario, and the phase whose errors the summary shows (the others are in the full tables).
-SCENARIOS = (("hover", "hold"), ("prototype_circle", "tracking"), ("wind_gust", "gusts"), ("motor_loss_30", "fault"))
-CAMPAIGN = ("motor_loss_30", 10)
+SCENARIOS = ("hover", "prototype_circle", "wind_gust", "motor_loss_30")
+# The summary's columns: scenario, phase, what it shows (every phase is in the full tables).
+SUMMARY = (("hover", "hold", "hover, at rest at the point"), ("motor_loss_30", "nominal", "hover with sensor noise"),
+           ("prototype_circle", "tracking", "circle, 3 m/s wind"), ("wind_gust", "gusts", "circle, gusts to 7 m/s"),
+           ("motor_loss_30", "fault", "30 % rotor loss"))
+CAMPAIGN = ("motor_loss_30", 20)
 
 
 @dataclass
 class RotorpyResults:
-    compares: list[tuple[str, str, list[dict[str, Any]]]]  # command, summary phase, runs
+    compares: dict[str, tuple[str, list[dict[str, Any]]]]  # scenario: command, runs
     campaign: tuple[str, str]  # command, its printed tables
 
 
@@ -37,11 +40,11 @@ def measure(quick: bool, log: Callable[[str], None]) -> RotorpyResults:
     """Fly the four scenarios with every controller, then the campaign (``--quick``: a smaller one)."""
     from rasmc_offboard.cli import build_parser
 
-    compares = []
-    for scenario, phase in SCENARIOS:
+    compares = {}
+    for scenario in SCENARIOS:
         log(f"results: {compare_command(scenario)}")
         exp = prepare(scenario, "rotorpy", PROFILE)
-        compares.append((compare_command(scenario), phase, [simulate(exp, c)[0] for c in CONTROLLERS]))
+        compares[scenario] = (compare_command(scenario), [simulate(exp, c)[0] for c in CONTROLLERS])
     scenario, runs = CAMPAIGN
     argv = ["campaign", "--scenario", scenario, "--plant", "rotorpy", "--config", PROFILE,
             "--runs", str(max(2, runs // 5) if quick else runs), "--seed", "0", "--controllers", *CONTROLLERS]
@@ -65,26 +68,33 @@ def section(r: RotorpyResults) -> list[str]:
              f"(profile `{PROFILE}`: 0.5 kg, gains carried over from `f450` by that profile's stated rules, none "
              "re-tuned), through the adapter `sim_bridge/rotorpy_plant.py` (`docs/plants.md`). Wind enters through "
              "rotorpy's aerodynamics, the rotor loss scales that rotor's thrust in rotorpy's wrench. Regenerate this "
-             "section alone with `python -m rasmc_offboard.lab.results_doc --only rotorpy` (about 6 minutes on 2 "
+             "section alone with `python -m rasmc_offboard.lab.results_doc --only rotorpy` (about 10 minutes on 2 "
              "cores).", "",
-             "Position error max / RMS [m] in each scenario's main phase (the full tables below):", "",
-             "| controller | " + " | ".join(f"{cmd.split()[3]} ({phase})" for cmd, phase, _ in r.compares) + " |",
-             "|---|" + "---|" * len(r.compares)]
+             "Position error max / RMS [m], one phase of each scenario per column (every phase in the tables "
+             "below). `hover` starts at rest at its point with no noise: the nominal model is rotorpy's at hover, "
+             "so every controller holds it exactly; motor_loss_30's nominal phase is the same hover with sensor "
+             "noise.", "",
+             "| controller | " + " | ".join(f"{what} ({scn}, {phase})" for scn, phase, what in SUMMARY) + " |",
+             "|---|" + "---|" * len(SUMMARY)]
     for i, name in enumerate(CONTROLLERS):
-        lines.append(f"| {name} | " + " | ".join(_cell(runs[i], phase) for _, phase, runs in r.compares) + " |")
+        lines.append(f"| {name} | " + " | ".join(_cell(r.compares[scn][1][i], phase) for scn, phase, _ in SUMMARY)
+                     + " |")
     lines.append("")
     best = []
-    for cmd, phase, runs in r.compares:
-        winner = min(runs, key=lambda run: run["phases"][phase]["pos_err_rms_m"])
-        best.append(f"{cmd.split()[3]}: {winner['controller']}")
-    lines += ["Lowest RMS per scenario: " + "; ".join(best) + ".", ""]
-    for cmd, _, runs in r.compares:
-        lines += [f"### {cmd.split()[3]} on rotorpy", "", f"`{cmd}`", "", metrics_table(runs), ""]
+    for scn, phase, what in SUMMARY[1:]:
+        winner = min(r.compares[scn][1], key=lambda run: run["phases"][phase]["pos_err_rms_m"])
+        best.append(f"{what}: {winner['controller']}")
+    lines += ["Lowest RMS: " + "; ".join(best) + ".", ""]
+    for scn, (cmd, runs) in r.compares.items():
+        lines += [f"### {scn} on rotorpy", "", f"`{cmd}`", "", metrics_table(runs), ""]
     command, text = r.campaign
     lines += ["### Campaign on rotorpy", "",
               "Per-draw campaign (the vectorised twin covers only the paper plant with RASMC): model error as mass, "
               "inertia and one scale on all of rotorpy's aerodynamic coefficients; fault, wind, noise and latency "
-              "drawn as for the F450 (`rasmc_offboard/lab/campaign.py`).", "", f"`{command}`", "", text, ""]
+              "drawn as for the F450, the thrust bias scaled to this vehicle's hover thrust per rotor "
+              "(`rasmc_offboard/lab/campaign.py`). The same wind speeds push a 0.5 kg Hummingbird harder than the "
+              "1.5 kg F450 (rotorpy's rotor drag at hover is 0.45 /s per unit mass, the F450's drag 0.17 /s).", "",
+              f"`{command}`", "", text, ""]
     return lines
 
 
