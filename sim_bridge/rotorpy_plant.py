@@ -32,6 +32,7 @@ from rasmc_offboard.core.scenario import Scenario, Wind
 from rasmc_offboard.core.types import ControlInput, VehicleState
 from sim_bridge.mixer import X_LAYOUT, Mixer
 from sim_bridge.perturbations import Perturbations, motor_effects
+from sim_bridge.plant import PlantConfigError
 from sim_bridge.wind import WindField
 
 MISSING = "the rotorpy plant needs rotorpy: pip install 'rasmc-offboard[rotorpy]'"
@@ -43,15 +44,11 @@ def _rotorpy(module: str) -> Any:
     try:
         return importlib.import_module(module)
     except ImportError as exc:
-        from sim_bridge.plant import PlantConfigError
-
         raise PlantConfigError(MISSING) from exc
 
 
 def airframe_params(params: RotorpyParams) -> dict[str, Any]:
     """rotorpy's ``quad_params`` for the airframe, with the profile's scales applied (a copy)."""
-    from sim_bridge.plant import PlantConfigError
-
     try:
         base = importlib.import_module(f"rotorpy.vehicles.{params.airframe}_params").quad_params
     except ModuleNotFoundError as exc:
@@ -76,8 +73,6 @@ def px4_order(quad: dict[str, Any]) -> list[int]:
 
     PX4 motor i sits at ``(sx, sy)`` and spins ``spin`` (+1 CCW from above: it reacts a negative yaw
     torque on the body); rotorpy's ``rotor_directions`` is the sign of each rotor's yaw torque."""
-    from sim_bridge.plant import PlantConfigError
-
     positions = list(quad["rotor_pos"].values())
     order = []
     for sx, sy, spin in X_LAYOUT:
