@@ -30,7 +30,7 @@ class Plant(Protocol):
     (paper Eq. 19), ``motor_faults`` on a rotor by PX4 number, ``wind`` is the inertial air velocity,
     ``disturbances`` are accelerations, ``sensor_noise`` switches on the profile's noise; each plant maps
     what its physics has (``Perturbations`` reads the timeline for all of them) and refuses, with a
-    ``PlantConfigError``, what it cannot.
+    ``PlantConfigError``, what it cannot. An optional ``kind`` attribute names the plant in flight records.
     """
 
     dt: float

@@ -310,3 +310,13 @@ def test_a_third_party_plant_object_is_flown_as_it_is() -> None:
     record = run_offline(scn, PROFILE, "pid", plant).record
     assert plant.resets == 1 and record.plant == "point_mass"
     assert abs(record.state[-1][2] - 2.0) < 0.1 < abs(record.state[0][2] - 2.0)  # it climbed to the reference
+
+
+def test_the_results_section_is_replaced_in_place_or_added_before_speed() -> None:
+    from rasmc_offboard.lab.results_rotorpy import HEADING, replace_section
+
+    section = [HEADING, "", "new table"]
+    fresh = replace_section("# Results\n\n## Campaigns\n\nc\n\n## Speed\n\ns\n", section)
+    assert fresh == f"# Results\n\n## Campaigns\n\nc\n\n{HEADING}\n\nnew table\n\n## Speed\n\ns\n"
+    again = replace_section(fresh.replace("new table", "old table"), section)
+    assert again == fresh
