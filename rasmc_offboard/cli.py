@@ -393,7 +393,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=64, metavar="N", help="candidates, the profile's own first "
                                                                         "(the budget; default 64)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="candidate i draws from default_rng([S, i])")
-    p.add_argument("--plant", choices=("paper", "f450"), help="plant to fly (default: each scenario's)")
+    p.add_argument("--plant", choices=PLANT_KINDS, help="plant to fly (default: each scenario's)")
     p.add_argument("--workers", type=int, metavar="W", help="processes (default: every core)")
     p.add_argument("--executor", choices=("local", "dask", "ray"), default="local",
                    help="local: processes on this machine; dask: a Dask cluster (ray: refused, see the message)")
