@@ -45,7 +45,8 @@ def spec_for(step: str, seed: int = 0) -> TuneSpec:
 
 def test_params_parse_and_bad_ones_say_what_is_expected() -> None:
     assert parse_param("position.c=1:4").key == "position.c"
-    assert parse_param("position.c[2]=1:4").index == 2
+    assert parse_param("position.c[2]=1:4").index == (2,)
+    assert parse_param("position.c[0,1]=1:4").label == "position.c[0,1]"
     for bad, says in (("position.c", "KEY=LOW:HIGH"), ("position.c=4:1", "LOW <= HIGH"), ("c=0:1", "positive"),
                       ("c=a:1", "numbers")):
         with pytest.raises(InputError, match=says):
@@ -57,6 +58,15 @@ def test_an_unknown_gain_is_refused_with_the_controllers_gains(step: str) -> Non
         TuneSpec("lqr", "f450", (step,), (parse_param("position.c=1:4"),))
     with pytest.raises(InputError, match="not a vector"):
         TuneSpec("lqr", "f450", (step,), (parse_param("position_r[0]=1:4"),))
+    with pytest.raises(InputError, match="not a vector"):
+        TuneSpec("lqr", "f450", (step,), (parse_param("position_q_error[1,3]=1:4"),))
+
+
+def test_axes_given_together_take_one_value_and_the_others_keep_theirs(step: str) -> None:
+    from rasmc_offboard.lab.tune import candidate_gains
+    spec = TuneSpec("pid", "f450", (step,), (parse_param("attitude.rate_p[0,1]=10:60"),))
+    gains = candidate_gains(spec, {"attitude.rate_p[0,1]": 42.0})
+    assert gains["attitude"]["rate_p"] == [42.0, 42.0, 4.0]
 
 
 def test_candidate_zero_is_the_profile_and_its_score_is_the_stated_objective(step: str) -> None:

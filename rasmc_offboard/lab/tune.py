@@ -45,25 +45,27 @@ MAX_WEIGHT = 0.25
 DIVERGED_M = 5.0
 OBJECTIVE = (f"mean over every phase of every scenario of (RMS + {MAX_WEIGHT} x max) position error [m], "
              f"offline; infinite if a flight diverges (error > {DIVERGED_M} m or non-finite)")
-PARAM = re.compile(r"^(?P<key>[a-z_]+(\.[a-z_]+)*)(\[(?P<index>\d)\])?=(?P<low>[^:]+):(?P<high>[^:]+)$")
+PARAM = re.compile(r"^(?P<key>[a-z_]+(\.[a-z_]+)*)(\[(?P<index>\d(,\d)*)\])?=(?P<low>[^:]+):(?P<high>[^:]+)$")
 
 
 @dataclass(frozen=True)
 class TuneParam:
-    """One searched gain: ``key`` under ``controllers.<controller>`` (dotted), optionally one axis."""
+    """One searched gain: ``key`` under ``controllers.<controller>`` (dotted), optionally some axes only
+    (one value for all of them: ``position.c[0,1]`` is x and y together)."""
 
     key: str
     low: float
     high: float
-    index: int | None = None
+    index: tuple[int, ...] | None = None
 
     @property
     def label(self) -> str:
-        return self.key if self.index is None else f"{self.key}[{self.index}]"
+        return self.key if self.index is None else f"{self.key}[{','.join(map(str, self.index))}]"
 
 
 def parse_param(text: str) -> TuneParam:
-    """``position.c=1:4`` (every axis) or ``position.c[2]=1:4`` (one axis): a range ``0 < low <= high``."""
+    """``position.c=1:4`` (every axis), ``position.c[2]=1:4`` (one axis) or ``position.c[0,1]=1:4`` (x and y
+    together): a range ``0 < low <= high``."""
     m = PARAM.match(text.strip())
     if m is None:
         raise InputError(f"--param '{text}': expected KEY=LOW:HIGH or KEY[AXIS]=LOW:HIGH, e.g. position.c=1:4")
@@ -73,7 +75,8 @@ def parse_param(text: str) -> TuneParam:
         raise InputError(f"--param '{text}': LOW and HIGH must be numbers") from None
     if not (0.0 < low <= high and math.isfinite(high)):
         raise InputError(f"--param '{text}': the range must be positive with LOW <= HIGH (log-uniform search)")
-    return TuneParam(m["key"], low, high, int(m["index"]) if m["index"] is not None else None)
+    index = tuple(int(i) for i in m["index"].split(",")) if m["index"] is not None else None
+    return TuneParam(m["key"], low, high, index)
 
 
 @dataclass(frozen=True)
@@ -100,8 +103,8 @@ class TuneSpec:
             if value is None:
                 raise InputError(f"--param {p.label}: controllers.{self.controller} has no gain '{p.key}' "
                                  f"(its gains: {', '.join(_gain_names(base))})")
-            if p.index is not None and not (isinstance(value, list) and p.index < len(value)):
-                raise InputError(f"--param {p.label}: '{p.key}' is not a vector with an axis {p.index}")
+            if p.index is not None and not (isinstance(value, list) and max(p.index) < len(value)):
+                raise InputError(f"--param {p.label}: '{p.key}' is not a vector with axes {p.label[len(p.key):]}")
 
     def data(self) -> dict[str, Any]:
         return profile_data(resolve_profile_path(self.profile))
@@ -142,7 +145,8 @@ def candidate_gains(spec: TuneSpec, values: dict[str, float] | None) -> dict[str
         leaf = p.key.rpartition(".")[2]
         current, value = parent[leaf], values[p.label]  # type: ignore[index]
         if p.index is not None:
-            current[p.index] = value
+            for i in p.index:
+                current[i] = value
         elif isinstance(current, list):
             parent[leaf] = [value] * len(current)  # type: ignore[index]
         else:
