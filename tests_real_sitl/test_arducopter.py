@@ -174,3 +174,21 @@ def test_circle_with_a_weak_motor(arducopter, tmp_path: Path) -> None:
     sitl, pilot = arducopter
     errors = fly_field_circle(sitl, pilot, tmp_path)
     assert max(errors) < 0.3, f"motor 1 at 0.85: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
+
+
+@pytest.mark.parametrize("controller", ["lqr", "ftrasmc"])
+def test_auto_circle_with_the_position_loop_fitted_to_arducopters_attitude_response(arducopter, tmp_path: Path,
+                                                                                     controller: str) -> None:
+    """The node fits the horizontal loop to ATC_INPUT_TC + 0.02 s, then to the response it identifies; on
+    ArduCopter that slows FT-RASMC a little and LQR not at all, and both must still track the circle."""
+    sitl, pilot = arducopter
+    pilot.wait("EKF using GPS", lambda: any("using GPS" in t for t in pilot.statustext), 120.0)
+    pilot.wait("local position", lambda: pilot.position is not None, 30.0)
+    node = Node(tmp_path, sitl.node_url, "ardupilot", scenario(tmp_path, f"ac_fit_{controller}", "circle", 20.0),
+                "--auto", controller=controller)
+    code = node.wait(140.0)
+    assert code == 0 and node.summary["outcome"]["reason"] == "done", node.summary
+    assert node.events("position_loop_fit"), node.event_names()
+    errors = tracking_errors(node.steps(), after_s=5.0)
+    assert max(errors) < 0.15 and rms(errors) < 0.08, f"max {max(errors):.3f} m, rms {rms(errors):.3f} m"
+    pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
