@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shlex
 import sys
 from collections.abc import Sequence
@@ -41,12 +42,13 @@ def _json_default(value: Any) -> Any:
 
 
 def _clean(data: Any) -> Any:
-    """JSON has no NaN: write null instead, so every JSON we emit is strict."""
+    """JSON has no NaN or infinity (a diverged tune candidate scores infinity): write null instead, so
+    every JSON we emit is strict."""
     if isinstance(data, dict):
         return {k: _clean(v) for k, v in data.items()}
     if isinstance(data, list | tuple):
         return [_clean(v) for v in data]
-    if isinstance(data, float) and data != data:
+    if isinstance(data, float) and not math.isfinite(data):
         return None
     return data
 

@@ -137,3 +137,11 @@ def test_a_second_controller_joins_the_profile_the_first_one_wrote(step: str, tm
              "position.velocity_p=1:3", "--samples", "1", "--workers", "1", "--write", str(out)]
     assert main(other) == 2  # another base: refused, the file kept
     assert out.read_text() == text
+
+
+def test_a_diverged_candidates_infinite_score_is_written_as_null() -> None:
+    import math
+
+    from rasmc_offboard.cli import _clean
+    assert json.loads(json.dumps(_clean({"objective": math.inf, "x": [math.nan, 1.0]}), allow_nan=False)) == \
+        {"objective": None, "x": [None, 1.0]}
