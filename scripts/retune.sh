@@ -4,9 +4,9 @@
 # together), each log-uniform over 1/2.5 .. 2.5 x the profile's value (LQR's weights, which go as a
 # gain squared, over 1/6.25 .. 6.25 x). Writes config/f450_tuned.yaml (base f450; motor_loss_30,
 # wind_gust, prototype_circle) and config/paper_tuned_search.yaml (base paper_tuned; paper_helix).
-# Usage: sh scripts/retune.sh [SAMPLES]   (default 48; about 15 minutes on 2 cores)
+# Usage, from the repository root: sh scripts/retune.sh [SAMPLES]   (default 256; about 6 minutes on 2 cores)
 set -eu
-N=${1:-48}
+N=${1:-256}
 T=".venv/bin/rasmc-offboard tune --samples $N --seed 0"
 
 f450() {  # controller, then its four --param ranges
