@@ -137,6 +137,7 @@ class OffboardNode:
         self.phase = Phase.CONNECTING
         self.streaming = False
         self.lockstep = False
+        self.lockstep_asked = False  # the attach is out, its answer not yet in
         # The companion runs the attitude loop (all of it, or its outer part) in actuator and rates modes.
         self.control_hz = prof.loops.attitude_hz if opts.setpoint in ("actuator", "rates") else prof.loops.position_hz
         self.last_setpoint: Setpoint | None = None
@@ -268,7 +269,7 @@ class OffboardNode:
             self._send(sp, msg.time_boot_ms, received)
         else:
             self.stream_since_ms = None
-            if self.lockstep:  # the bridge waits for an answer to every tick
+            if self.lockstep or self.lockstep_asked:  # the bridge waits for an answer to every tick
                 self.client.send_command(LOCKSTEP_COMMAND, LOCKSTEP_IDLE, float(msg.time_boot_ms))
 
     def _preflight(self, time_boot_ms: int, state: VehicleState) -> None:
@@ -410,8 +411,9 @@ class OffboardNode:
                                        mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0,
                                        mavlink.MAVLINK_MSG_ID_SYS_STATUS: 5.0}, self.log)
         self.streaming = True  # before the attach: its first tick may be read before the ACK's waiter resumes
+        self.lockstep_asked = True  # ... and must then be answered too, even with no setpoint
         result = await client.command(LOCKSTEP_COMMAND, 1.0, self.control_hz, retries=2)
-        self.lockstep = result == MAV_RESULT_ACCEPTED
+        self.lockstep, self.lockstep_asked = result == MAV_RESULT_ACCEPTED, False
         if self.lockstep:
             # In lockstep the simulator sets the pace: a pause of its own is not a lost link.
             watchdog = self.supervisor.watchdog
