@@ -257,3 +257,26 @@ def test_without_yielding_a_mission_step_rides_through_the_autopilots_own_mode_c
             return await asking
 
     assert asyncio.run(run()) is True
+
+
+def test_a_land_that_times_out_in_the_air_is_logged_as_such_and_never_disarmed(tmp_path) -> None:
+    """The LAND never reaches the ground within the wait: no "landed" event, no disarm, the autopilot's
+    LAND goes on (it used to log "landed" with on_ground false)."""
+    from rasmc_offboard.onboard.command_queue import HandBackCommands
+    from rasmc_offboard.onboard.flight_log import FlightLog, read_flight_log
+
+    path = tmp_path / "log.jsonl"
+
+    async def run() -> int:
+        async with vehicle(lambda msg, seen: [ack(msg)]) as (client, autopilot):
+            autopilot.send(autopilot.heartbeat("AUTO.LAND", True))
+            autopilot.send(mavlink.MAVLink_extended_sys_state_message(0, mavlink.MAV_LANDED_STATE_IN_AIR))
+            await asyncio.sleep(0.1)
+            log = FlightLog(path, {"scenario": "t"})
+            await HandBackCommands(client, log, lambda: 1.0, time.monotonic, land_timeout_s=0.3).land_and_disarm()
+            log.close()
+            return len(autopilot.commands(mavlink.MAV_CMD_COMPONENT_ARM_DISARM))
+
+    assert asyncio.run(run()) == 0
+    events = [e["event"] for e in read_flight_log(path).events]
+    assert "landing_timed_out" in events and "landed" not in events and "disarmed" not in events

@@ -138,9 +138,10 @@ class HandBackCommands:
     """
 
     def __init__(self, client: AutopilotClient, log: FlightLog, scenario_time: Callable[[], float | None],
-                 last_sample: Callable[[], float | None]) -> None:
+                 last_sample: Callable[[], float | None], land_timeout_s: float = LAND_TIMEOUT_S) -> None:
         self.client, self.log = client, log
         self.scenario_time, self.last_sample = scenario_time, last_sample
+        self.land_timeout_s = land_timeout_s
 
     async def carry_out(self, action: HandBack) -> None:
         autopilot, status = self.client.autopilot, self.client.status
@@ -174,9 +175,13 @@ class HandBackCommands:
     async def land_and_disarm(self) -> None:
         """Wait for the touchdown the autopilot reports, then the disarm; never disarm blind."""
         status = self.client.status
-        if not await wait_for_touchdown(self.client, self.last_sample):
+        if not await wait_for_touchdown(self.client, self.last_sample, self.land_timeout_s):
             self.log.event("landing_unseen", self.scenario_time(),
                            why=f"no telemetry for {LAND_SILENCE_S:g} s: the autopilot's LAND goes on unwatched")
+            return
+        if status.armed and not status.on_ground:  # the wait ran out with the vehicle still in the air
+            self.log.event("landing_timed_out", self.scenario_time(), armed=True, mode=status.mode,
+                           why=f"not on the ground after {self.land_timeout_s:g} s: the autopilot's LAND goes on")
             return
         self.log.event("landed", self.scenario_time(), on_ground=status.on_ground, armed=status.armed)
         if status.on_ground:
