@@ -19,6 +19,7 @@ command, objective and score that produced it, so every tuned profile can be reg
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import os
 import re
@@ -106,11 +107,13 @@ class TuneSpec:
             if p.index is not None and not (isinstance(value, list) and max(p.index) < len(value)):
                 raise InputError(f"--param {p.label}: '{p.key}' is not a vector with axes {p.label[len(p.key):]}")
 
+    @functools.cached_property
     def data(self) -> dict[str, Any]:
+        """The profile's YAML mapping, read once (``base:`` resolved); callers copy before changing it."""
         return profile_data(resolve_profile_path(self.profile))
 
     def gains(self) -> dict[str, Any]:
-        return self.data().get("controllers", {}).get(self.controller, {})
+        return self.data.get("controllers", {}).get(self.controller, {})
 
 
 def _lookup(tree: dict[str, Any], key: str) -> Any:
@@ -155,7 +158,7 @@ def candidate_gains(spec: TuneSpec, values: dict[str, float] | None) -> dict[str
 
 
 def candidate_profile(spec: TuneSpec, values: dict[str, float] | None) -> Profile:
-    data = spec.data()
+    data = copy.deepcopy(spec.data)
     data.setdefault("controllers", {})[spec.controller] = candidate_gains(spec, values)
     return config.build(Profile, data, f"{spec.profile} (tune candidate)")
 

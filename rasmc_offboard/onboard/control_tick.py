@@ -235,6 +235,11 @@ class ControlTick:
         if fitted is not None:
             self.fit_position_loop(tau, fitted.effective_s, "identified in flight")
 
+    def fit_to_parameters(self, time_constant_s: float, autopilot: str) -> None:
+        """Before the flight: the attitude time constant the parameters give, plus the delay they do not show."""
+        delay = UNSEEN_ATTITUDE_DELAY_S[autopilot]
+        self.fit_position_loop(None, time_constant_s + delay, f"autopilot parameters + {delay:.2f} s delay")
+
     def fit_position_loop(self, tau: float | None, response_s: float, source: str) -> None:
         """Fit the horizontal position loop to the autopilot's attitude response (lag plus delay), never
         faster than the profile's: ``DualLoop.fit_inner_loop``. Only with attitude setpoints (the response

@@ -47,7 +47,7 @@ from rasmc_offboard.onboard.autopilot_setup import (
     request_streams,
 )
 from rasmc_offboard.onboard.command_queue import CommandQueue, HandBackCommands
-from rasmc_offboard.onboard.control_tick import UNSEEN_ATTITUDE_DELAY_S, ControlTick
+from rasmc_offboard.onboard.control_tick import ControlTick
 from rasmc_offboard.onboard.fault_plan import (
     Abort,
     ClearFailure,
@@ -401,9 +401,7 @@ class OffboardNode:
         params = await read_autopilot_params(client, opts.autopilot, self.hover, self.log)
         self.control.angle_boost = params.angle_boost
         if params.attitude_time_constant_s is not None:
-            delay = UNSEEN_ATTITUDE_DELAY_S[opts.autopilot]
-            self.control.fit_position_loop(None, params.attitude_time_constant_s + delay,
-                                           f"autopilot parameters + {delay:.2f} s delay")
+            self.control.fit_to_parameters(params.attitude_time_constant_s, opts.autopilot)
         if opts.fault_plan is not None:
             await check_fault_plan(client, opts.autopilot, opts.fault_plan, opts.allow_fault_injection, self.log)
         await request_streams(client, {mavlink.MAVLINK_MSG_ID_ATTITUDE: self.control_hz,
