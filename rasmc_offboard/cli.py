@@ -159,7 +159,7 @@ def cmd_fly(args: argparse.Namespace, argv: Sequence[str]) -> int:
     opts = FlyOptions(url=args.connect, profile=load_profile(args.config), scenario=load_scenario(args.scenario),
                       controller=args.controller, autopilot=args.autopilot, setpoint=args.setpoint,
                       log_dir=Path(args.log_dir), auto=args.auto, fault_plan=plan,
-                      allow_fault_injection=args.allow_fault_injection)
+                      allow_fault_injection=args.allow_fault_injection, backend=args.backend)
     result, code = run_fly(opts, quiet=args.quiet)
     if result is not None:
         print(json.dumps(_clean(result), indent=2))
@@ -171,8 +171,9 @@ def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rasmc_offboard.lab.sitl import SitlError, SitlOptions, run_sitl
 
     opts = SitlOptions(scenario=args.scenario, controller=args.controller, plant=args.plant, config=args.config,
-                       instance=args.instance, realtime=args.realtime,
-                       setpoint=args.setpoint or ("actuator" if args.autopilot == "px4" else "attitude"),
+                       instance=args.instance, realtime=args.realtime or args.backend == "mavsdk",
+                       setpoint=args.setpoint or ("actuator" if args.autopilot == "px4" and args.backend == "pymavlink"
+                                                  else "attitude"), backend=args.backend,
                        autopilot=args.autopilot, out_dir=Path(args.out or "out/sitl"))
     try:
         result, code = run_sitl(opts, quiet=args.quiet)
@@ -338,6 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fault-plan", metavar="FILE", help="timed faults to inject in flight (docs/deployment.md)")
     p.add_argument("--allow-fault-injection", action="store_true",
                    help="required with --fault-plan: you mean to break the vehicle on purpose")
+    p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink",
+                   help="pymavlink: the node's own MAVLink link (default; PX4 and ArduPilot, signing, lockstep); "
+                        "mavsdk: MAVSDK's telemetry, offboard and action plugins (PX4 only, real time)")
     p.add_argument("-q", "--quiet", action="store_true", help="no live status line on stderr (errors still print)")
     p.set_defaults(func=cmd_fly)
 
@@ -354,6 +358,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="default: actuator on px4 (the bridge then announces PX4 1.13, the last to act on "
                         "torque setpoints), attitude on ardupilot (it has no torque setpoints)")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
+    p.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink",
+                   help="the node's link (see fly --help); mavsdk implies --realtime (MAVSDK stamps setpoints "
+                        "with its own clock, so it cannot take part in lockstep) and --setpoint attitude")
     p.add_argument("--json", metavar="FILE")
     p.add_argument("--out", metavar="DIR")
     p.add_argument("-q", "--quiet", action="store_true", help="no live status line on stderr")
@@ -413,7 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true",
                    help="shorter: fewer repeats, 200-run campaigns (1000-run figures null), a 15 s memory flight")
     p.add_argument("--skip", metavar="A,B", help="sections to leave out: controller, plant, offline, sitl, latency, "
-                                                 "campaign, vectorised, memory, bridge")
+                                                 "backends, campaign, vectorised, memory, bridge")
     p.set_defaults(func=cmd_bench)
     return parser
 

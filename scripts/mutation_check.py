@@ -228,6 +228,11 @@ MUTATIONS = [
              "rasmc_offboard/core/controllers/base.py",
              "r = inner_loop_scale(self.position.horizontal_velocity_gain(), response_s)", "r = 1.0",
              ("tests/test_inner_loop.py",)),
+    Mutation("mavsdk backend: a node silent in OFFBOARD ends MAVSDK's re-send", "rasmc_offboard/onboard/mavsdk_link.py",
+             "silent and not stopped and", "silent and False and", ("tests/test_mavsdk_backend.py",)),
+    Mutation("mavsdk backend: no HEARTBEAT is made up before MAVSDK reports a mode",
+             "rasmc_offboard/onboard/mavsdk_link.py", "        if self._mode is None:\n            return\n", "",
+             ("tests/test_mavsdk_backend.py",)),
 ]
 
 

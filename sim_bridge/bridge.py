@@ -32,6 +32,7 @@ from sim_bridge.lockstep import DEFAULT_TIMEOUT_S, TICK_MSG_IDS, Lockstep
 from sim_bridge.modes import PERSONALITIES
 from sim_bridge.params import ParamError
 from sim_bridge.plant import make_plant
+from sim_bridge.response_time import ResponseTimer
 from sim_bridge.telemetry import GCS_RATES, ONBOARD_RATES, Streams, Telemetry, statustext_messages
 
 # Without --config: the plant's profile, with limits for the simulated autopilot (paper.yaml has none).
@@ -109,7 +110,9 @@ class Bridge:
         self.streams = {"api": Streams(ONBOARD_RATES, dt), "gcs": Streams(GCS_RATES, dt)}
         self.faults = LinkFaults(scenario.link, scenario.seed)
         self.lockstep = Lockstep(opts.time_mode == "lockstep", dt, opts.lockstep_timeout_s)
-        self.handlers = Handlers(self.ap, self.telemetry, self.lockstep, self.streams, self._answered)
+        self.response = ResponseTimer()
+        self.handlers = Handlers(self.ap, self.telemetry, self.lockstep, self.streams, self._answered,
+                                 self.response)
         self.speed = 1.0 if opts.time_mode != "speed" else opts.speed
         self._wall0 = time.perf_counter()
         self._sim0 = 0.0
@@ -230,6 +233,8 @@ class Bridge:
     def _send(self, ep: Endpoint, msg: object) -> None:
         frame = ep.encode(msg)  # type: ignore[arg-type]
         if ep is self.api:
+            if msg.get_msgId() == TICK_MSG_IDS[-1] and not self.lockstep.attached:  # type: ignore[attr-defined]
+                self.response.attitude_sent()
             self._send_api(frame, None)
         else:
             ep.send_frame(frame)

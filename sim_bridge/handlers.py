@@ -28,6 +28,7 @@ from sim_bridge.autopilot import Autopilot, Setpoint
 from sim_bridge.endpoint import Endpoint
 from sim_bridge.lockstep import LOCKSTEP_IDLE, USER_1, Lockstep
 from sim_bridge.params import ParamError
+from sim_bridge.response_time import ResponseTimer
 from sim_bridge.telemetry import HOME_ALT_M, Streams, Telemetry
 
 SYSID, COMPID = 1, 1
@@ -64,13 +65,15 @@ class Handlers:
     """Dispatch by message type; ``streams`` is per endpoint (SET_MESSAGE_INTERVAL is per link)."""
 
     def __init__(self, ap: Autopilot, telemetry: Telemetry, lockstep: Lockstep,
-                 streams: dict[str, Streams], on_setpoint_answer: Callable[[], None]) -> None:
+                 streams: dict[str, Streams], on_setpoint_answer: Callable[[], None],
+                 response: ResponseTimer | None = None) -> None:
         self.ap = ap
         self.tel = telemetry
         self.lockstep = lockstep
         self.streams = streams
         self.counters = HandlerCounters()
         self._answered = on_setpoint_answer
+        self.response = response or ResponseTimer()
         self._dispatch: dict[str, Callable[[mavlink.MAVLink_message, Endpoint, tuple[str, int]], None]] = {
             "COMMAND_LONG": self._command_long,
             "COMMAND_INT": self._command_int,
@@ -263,6 +266,8 @@ class Handlers:
 
     def _set_attitude_target(self, m: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int]) -> None:
         if self._for_us(m):
+            if ep.name == "api" and not self.lockstep.attached:
+                self.response.setpoint((*m.q, m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate, m.thrust))
             self._setpoint(m, self._attitude_setpoint(m), m.time_boot_ms)
 
     def _attitude_setpoint(self, m: mavlink.MAVLink_message) -> Setpoint | None:

@@ -32,8 +32,10 @@ class ParamSpec:
 def _px4_specs(hover_thrust: float) -> tuple[ParamSpec, ...]:
     return (
         ParamSpec("COM_OF_LOSS_T", 1.0, False, 0.0, 60.0, "offboard loss timeout, s"),
-        ParamSpec("MC_ROLL_P", 6.5, False, 0.0, 12.0, "attitude P, 1/s (read-only: the profile sets the inner loop)"),
-        ParamSpec("MC_PITCH_P", 6.5, False, 0.0, 12.0, "attitude P, 1/s (read-only here)"),
+        # 4, as real PX4 SIH reports (PX4's generic default is 6.5): the bridge's attitude response is
+        # calibrated against SIH's (tests/data/real_sitl), so the parameter the node reads matches it too.
+        ParamSpec("MC_ROLL_P", 4.0, False, 0.0, 12.0, "attitude P, 1/s (read-only: the profile sets the inner loop)"),
+        ParamSpec("MC_PITCH_P", 4.0, False, 0.0, 12.0, "attitude P, 1/s (read-only here)"),
         ParamSpec("COM_OBL_RC_ACT", 0, True, 0, 7, "offboard loss action: 0 Position 1 Altitude 2 Manual "
                                                    "3 Return 4 Land 5 Hold 6 Terminate 7 Disarm"),
         ParamSpec("MPC_THR_HOVER", hover_thrust, False, 0.1, 0.8, "hover thrust (the plant's true value)"),

@@ -49,6 +49,7 @@ def status(bridge: Bridge) -> dict[str, Any]:
         "unhandled_messages": h.unhandled,
         "params_set": h.params_set,
         "lockstep": {"attached": bridge.lockstep.attached, **vars(lock)},
+        "setpoint_response_ms": bridge.response.summary(),
         "pacing_overruns": bridge.overruns,
         "vehicle": {
             "mode": ap.mode.name,

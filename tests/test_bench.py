@@ -8,7 +8,7 @@ from rasmc_offboard import cli
 from rasmc_offboard.core.controllers.factory import CONTROLLERS
 from rasmc_offboard.lab import bench
 
-SLOW = ("offline", "sitl", "latency", "campaign", "vectorised", "memory", "bridge")
+SLOW = ("offline", "sitl", "latency", "backends", "campaign", "vectorised", "memory", "bridge")
 
 
 def test_fast_sections_return_numbers_and_skipped_ones_are_null() -> None:
@@ -58,4 +58,4 @@ def test_the_default_instances_are_clear_of_the_tests_and_the_base_is_checked(
     # the tests take 1-39; instance N shares a port with N+40 and N-40
     assert not {n for i in used for n in (i - 40, i, i + 40)} & set(range(1, 40))
     assert cli.main(["bench", "--instance-base", "395"]) == 2
-    assert "--instance-base 395: expected 0..394" in capsys.readouterr().err
+    assert "--instance-base 395: expected 0..392" in capsys.readouterr().err

@@ -20,13 +20,21 @@ from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, rms, scenar
 from tests_real_sitl.pilot import Pilot
 
 HOLDING = {"AUTO.LOITER", "POSCTL"}
+# SIH's own position estimate wanders: PX4's own position controller flew this circle at 0.96 / 0.53 m
+# max / RMS (docs/real-sitl-results.md), and one FT-RASMC flight varies from the next by 0.1-0.2 m.
+CIRCLE_MAX_M, CIRCLE_RMS_M = 0.8, 0.45
+HOVER_MAX_M, HOVER_RMS_M = 0.6, 0.4  # PX4's own hover on SIH: 0.37 / 0.21 m
+# The paper's RASMC as printed rings on PX4's attitude loop (its bound only grows; docs/real-sitl-results.md):
+# the node's behaviour is what these tests check, so they fly the fault-tolerant RASMC.
+CONTROLLER = "ftrasmc"
 
 
 def take_off_and_start_node(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str = "hover",
                             duration_s: float = 15.0, url: str | None = None) -> Node:
     pilot.take_off(START_HEIGHT_M)
     pilot.wait("Hold after takeoff", lambda: pilot.mode == "AUTO.LOITER", 20.0)
-    return Node(tmp_path, url or sitl.node_url, "px4", scenario(tmp_path, f"px4_{kind}", kind, duration_s))
+    return Node(tmp_path, url or sitl.node_url, "px4", scenario(tmp_path, f"px4_{kind}", kind, duration_s),
+                controller=CONTROLLER)
 
 
 def assert_still(pilot: Pilot, seconds: float, why: str, tolerance_m: float = 1.0) -> None:
@@ -67,7 +75,7 @@ def test_field_mode_hover_and_hand_back(px4, tmp_path: Path) -> None:
         summary = node.summary
         assert code == 0 and summary["outcome"]["reason"] == "done", summary
         errors = tracking_errors(node.steps())
-        assert max(errors) < 0.3, f"hover error max {max(errors):.2f} m"
+        assert max(errors) < HOVER_MAX_M, f"hover error max {max(errors):.2f} m"
         assert_handed_back_holding(pilot, node)
         pilot.land()
         pilot.arm(10.0)  # after the flight the vehicle arms again (no LAND left on a disarmed vehicle)
@@ -130,7 +138,8 @@ def test_auto_flies_at_the_scenario_height(px4, tmp_path: Path, kind: str) -> No
     time.sleep(10.0)  # ready to arm about 15 s after boot
     ground = pilot.altitude  # the node's logged state is in the same local frame (it drifts ~1 m in 30 s)
     duration = 20.0
-    node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, f"px4_auto_{kind}", kind, duration), "--auto")
+    node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, f"px4_auto_{kind}", kind, duration), "--auto",
+                controller=CONTROLLER)
     try:
         code = node.wait(duration + 120.0)
         summary = node.summary
@@ -141,7 +150,9 @@ def test_auto_flies_at_the_scenario_height(px4, tmp_path: Path, kind: str) -> No
         assert flown is not None and flown > START_HEIGHT_M - 0.8, \
             f"flown at {flown} m above the ground, scenario at {START_HEIGHT_M} m"
         errors = tracking_errors(steps, after_s=5.0)
-        assert max(errors) < 0.3 and rms(errors) < 0.15, f"{kind}: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
+        worst, spread = (CIRCLE_MAX_M, CIRCLE_RMS_M) if kind == "circle" else (HOVER_MAX_M, HOVER_RMS_M)
+        assert max(errors) < worst and rms(errors) < spread, \
+            f"{kind}: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
         pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
         pilot.arm(10.0)  # arming works after the node's landing sequence (issue 10, defect 11)
         pilot.command(400, 0)
@@ -168,7 +179,82 @@ def test_auto_circle_with_the_position_loop_fitted_to_px4s_attitude_response(px4
         fits = node.events("position_loop_fit")
         assert fits and fits[0]["scale"] < 1.0, fits
         errors = tracking_errors(node.steps(), after_s=5.0)
-        assert max(errors) < 0.6 and rms(errors) < 0.3, f"max {max(errors):.3f} m, rms {rms(errors):.3f} m"
+        assert max(errors) < CIRCLE_MAX_M and rms(errors) < CIRCLE_RMS_M, \
+            f"max {max(errors):.3f} m, rms {rms(errors):.3f} m"
         pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
     finally:
         node.stop()
+
+
+# --- the same node through MAVSDK (--backend mavsdk) ----------------------------------------------------
+
+def test_mavsdk_backend_field_mode_and_pilot_override(px4, tmp_path: Path) -> None:
+    """Field mode through MAVSDK: nothing moves before the pilot selects OFFBOARD; the node takes over, and
+    stops when the pilot selects Hold."""
+    sitl, pilot = px4
+    pilot.take_off(START_HEIGHT_M)
+    pilot.wait("Hold after takeoff", lambda: pilot.mode == "AUTO.LOITER", 20.0)
+    node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, "px4_mavsdk_field", "hover", 30.0),
+                "--backend", "mavsdk", controller="ftrasmc")
+    try:
+        time.sleep(3.0)
+        assert_still(pilot, 5.0, "in Hold, before the pilot selected OFFBOARD (MAVSDK backend)")
+        enter_offboard(pilot, node)
+        time.sleep(6.0)
+        pilot.set_mode("AUTO.LOITER")
+        node.wait_event("pilot_override", 3.0)
+        assert node.wait(20.0) == exit_codes.OVERRIDE, node.summary
+        errors = tracking_errors(node.steps(), after_s=3.0)
+        assert errors and max(errors) < HOVER_MAX_M, f"hover error max {max(errors):.2f} m"
+        time.sleep(2.0)
+        # PX4's own Hold, braking from the node's hover: 1.04 m across in one flight (SIH's estimate wanders)
+        assert_still(pilot, 4.0, "in Hold after the pilot took over (MAVSDK backend)", tolerance_m=1.5)
+    finally:
+        node.stop()
+
+
+@pytest.mark.parametrize("backend", ["pymavlink", "mavsdk"])
+def test_auto_circle_through_each_backend(px4, tmp_path: Path, backend: str) -> None:
+    """The suite's 20 s circle, FT-RASMC, --auto, through each backend in the same sitting: both fly it to the
+    end, land and disarm; MAVSDK's re-send guard never had to act."""
+    sitl, pilot = px4
+    pilot.wait("local position", lambda: pilot.position is not None, 60.0)
+    time.sleep(10.0)  # ready to arm about 15 s after boot
+    duration = 20.0
+    node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, f"px4_{backend}_circle", "circle", duration),
+                "--auto", "--backend", backend, controller="ftrasmc")
+    try:
+        code = node.wait(duration + 120.0)
+        summary = node.summary
+        assert code == 0 and summary["outcome"]["reason"] == "done", summary
+        assert summary["link"]["backend"] == backend
+        assert summary["link"].get("mavsdk_resend_stops", 0) == 0
+        errors = tracking_errors(node.steps(), after_s=5.0)
+        assert max(errors) < CIRCLE_MAX_M and rms(errors) < CIRCLE_RMS_M, \
+            f"max {max(errors):.3f} m, rms {rms(errors):.3f} m"
+        pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
+        pilot.arm(10.0)
+        pilot.command(400, 0)
+    finally:
+        node.stop()
+
+
+def test_mavsdk_backend_telemetry_loss_hands_back_to_hold(px4, tmp_path: Path) -> None:
+    _, pilot = px4
+    relay = LinkCutter("udp", 14540, 14600)
+    pilot.take_off(START_HEIGHT_M)
+    pilot.wait("Hold after takeoff", lambda: pilot.mode == "AUTO.LOITER", 20.0)
+    node = Node(tmp_path, "udpin://127.0.0.1:14600", "px4", scenario(tmp_path, "px4_mavsdk_loss", "hover", 30.0),
+                "--backend", "mavsdk", controller="ftrasmc")
+    try:
+        enter_offboard(pilot, node)
+        time.sleep(5.0)
+        relay.cut = True
+        failsafe = node.wait_event("failsafe", 3.0)
+        assert "telemetry" in str(failsafe.get("reason")), failsafe
+        assert_handed_back_holding(pilot, node)
+        relay.cut = False
+        node.wait(30.0)
+    finally:
+        node.stop()
+        relay.close()

@@ -16,6 +16,11 @@
   1000 draws of paper plant + RASMC vectorised across runs in NumPy (``campaign_vector.py``), one
   process. ``--quick`` flies 200 runs each way and leaves both ``null`` (``details`` has the 200-run
   walls): the vectorised cost is not proportional to the runs, so scaling it up would mislead.
+- ``backends``: prototype_circle on the F450 bridge in real time, FT-RASMC, attitude setpoints, flown
+  once with each ``--backend`` (pymavlink, then mavsdk). Per backend: the bridge's wire response time
+  (newest ATTITUDE out to each new SET_ATTITUDE_TARGET in, ``sim_bridge/response_time.py``), the
+  node's own latency (``link.latency_ms``: for MAVSDK from the message reaching the node, after
+  MAVSDK's threads) and the tracking phase's max/RMS error.
 - ``node_peak_rss_mb``: peak resident memory (``ru_maxrss`` of the child, MiB) of ``rasmc-offboard fly
   --auto`` run as a subprocess (its ``VmHWM``) through a 60 s realtime flight (a 1 m circle; ``--quick``: 15 s).
 - ``bridge``: ``sim_bridge.bench.bridge_bench()`` (bridge cost per physics step, telemetry jitter,
@@ -47,13 +52,15 @@ from rasmc_offboard.core.controllers.factory import CONTROLLERS, make_controller
 from rasmc_offboard.core.profile import load_profile, resolve_profile_path
 from rasmc_offboard.core.types import ControlInput, Reference, VehicleState
 
-SECTIONS = ("controller", "plant", "offline", "sitl", "latency", "campaign", "vectorised", "memory", "bridge")
+SECTIONS = ("controller", "plant", "offline", "sitl", "latency", "backends", "campaign", "vectorised", "memory",
+            "bridge")
 SITL_PROFILE = "paper_tuned"
 # Instance N binds 14580+N and sends to 14540+N, so N and N+40 share a port: 80.. stays clear of the
 # tests' 1-39 (and of 41-79, their partners).
 DEFAULT_INSTANCE_BASE = 80
-# base: lockstep paper_helix, +1 lockstep F450, +2 latency, +3 memory, +4..+6 the bridge's own bench
-INSTANCES_USED = 7
+# base: lockstep paper_helix, +1 lockstep F450, +2 latency, +3 memory, +4..+6 the bridge's own bench,
+# +7 and +8 the two backends
+INSTANCES_USED = 9
 TEST_INSTANCES = range(1, 80)  # the tests' 1-39 and the instances that share their ports
 MAX_INSTANCE = 400  # the bridge's --instance range
 API_PORT_BASE = 14540
@@ -73,6 +80,10 @@ FIGURES: tuple[tuple[str, tuple[str, ...], str], ...] = (
     ("F450 plant step", ("plant_step_us", "f450"), "us"),
     ("vectorised campaign, 1000 runs", ("campaign_1000_vectorised_wall_s",), "s"),
     ("node peak RSS", ("node_peak_rss_mb",), "MiB"),
+    ("realtime wire response p50, pymavlink", ("backends", "pymavlink", "wire_ms", "p50"), "ms"),
+    ("realtime wire response p99, pymavlink", ("backends", "pymavlink", "wire_ms", "p99"), "ms"),
+    ("realtime wire response p50, mavsdk", ("backends", "mavsdk", "wire_ms", "p50"), "ms"),
+    ("realtime wire response p99, mavsdk", ("backends", "mavsdk", "wire_ms", "p99"), "ms"),
     ("bridge cost per physics step", ("bridge", "step_cost_us"), "us"),
     ("bridge lockstep paper_helix, 50 Hz reference client", ("bridge", "lockstep_paper_helix", "rtf"),
      "x real time"),
@@ -189,11 +200,11 @@ def offline_rtf(repeats: int = 3) -> float:
 
 
 def _sitl(realtime: bool, instance: int, out_dir: Path, scenario: str = "paper_helix",
-          config: str = SITL_PROFILE) -> dict[str, Any]:
+          config: str = SITL_PROFILE, **more: Any) -> dict[str, Any]:
     from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
 
     result, code = run_sitl(SitlOptions(scenario=scenario, config=config, instance=instance,
-                                        realtime=realtime, out_dir=out_dir))
+                                        realtime=realtime, out_dir=out_dir, **more))
     if code != 0:
         raise RuntimeError(f"the SITL flight failed (exit {code}): {result['outcome']}")
     return result
@@ -215,6 +226,18 @@ def realtime_latency_ms(instance: int = DEFAULT_INSTANCE_BASE + 2) -> dict[str, 
     latency = result["link"]["latency_ms"]
     return {"p50": latency["p50"], "p99": latency["p99"], "max": latency["max"],
             "setpoints": result["link"]["setpoints_sent"]}
+
+
+def backend_latency(backend: str, instance: int) -> dict[str, Any]:
+    """One realtime F450 circle through ``backend``: wire and node latency, and the tracking error."""
+    with tempfile.TemporaryDirectory() as tmp:
+        result = _sitl(True, instance, Path(tmp), "prototype_circle", "f450", plant="f450", controller="ftrasmc",
+                       setpoint="attitude", backend=backend)
+    tracking = result["phases"]["tracking"]
+    return {"wire_ms": result["bridge"]["setpoint_response_ms"], "node_ms": result["link"]["latency_ms"],
+            "tracking_max_m": tracking["pos_err_max_m"], "tracking_rms_m": tracking["pos_err_rms_m"],
+            "setpoints_sent": result["link"]["setpoints_sent"],
+            "setpoints_seen_by_bridge": result["bridge"]["setpoints"]}
 
 
 def campaign_wall_s(runs: int = 1000, workers: int | None = None) -> float:
@@ -362,6 +385,8 @@ def run_benchmarks(quick: bool = False, skip: tuple[str, ...] = (),
     section("sitl", "sitl_lockstep_rtf", lockstep)
     section("sitl", "sitl_lockstep_rtf_f450", lockstep_f450)
     section("latency", "latency_ms", latency)
+    section("backends", "backends", lambda: {backend: backend_latency(backend, instance_base + 7 + i)
+                                             for i, backend in enumerate(("pymavlink", "mavsdk"))})
     section("campaign", "campaign_1000_wall_s", campaign)
     section("vectorised", "campaign_1000_vectorised_wall_s", vectorised)
     section("memory", "node_peak_rss_mb", memory)

@@ -60,6 +60,7 @@ class SitlOptions:
     setpoint: str = "actuator"
     autopilot: str = "px4"
     out_dir: Path = Path("out/sitl")
+    backend: str = "pymavlink"
 
 
 def bridge_command(opts: SitlOptions, plant: str, config: Path, status: Path) -> list[str]:
@@ -133,7 +134,7 @@ def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int
         _wait_ready(proc, bridge_log_path)
         fly_opts = FlyOptions(url=f"udpin://127.0.0.1:{API_PORT_BASE + opts.instance}", profile=profile,
                               scenario=scenario, controller=opts.controller, autopilot=opts.autopilot,
-                              setpoint=opts.setpoint, log_dir=out / "logs", auto=True)
+                              setpoint=opts.setpoint, log_dir=out / "logs", auto=True, backend=opts.backend)
         summary, code = run_fly(fly_opts, quiet=quiet)
     finally:
         _stop(proc)
@@ -143,7 +144,8 @@ def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int
     status = json.loads(status_path.read_text()) if status_path.exists() else {}
     result, _, _ = build_report(summary["logs"]["flight_log"])
     result.update({"wall_s": time.monotonic() - started, "scenario": scenario.name, "controller": opts.controller,
-                   "plant": plant, "profile": profile.name, "setpoint": opts.setpoint, "lockstep": not opts.realtime})
+                   "plant": plant, "profile": profile.name, "setpoint": opts.setpoint, "lockstep": not opts.realtime,
+                   "backend": opts.backend})
     for key in ("link", "failsafe", "pilot_override", "logs", "outcome", "hover_thrust"):
         result[key] = summary[key]
     result["vehicle_final"] = vehicle_final(status)

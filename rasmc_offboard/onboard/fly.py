@@ -64,6 +64,9 @@ def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
             "latency_ms": _percentiles_ms(stats.latency_s),
             "loop_jitter_ms": {"p50": jitter["p50"], "p99": jitter["p99"]},
             "lockstep": node.lockstep,
+            "backend": node.opts.backend,
+            **({"mavsdk_resend_stops": node.link.stats.resend_stops, "untranslated": node.link.stats.untranslated}
+               if node.opts.backend == "mavsdk" else {}),
         },
         "failsafe": {k: node.supervisor.failsafe.get(k) for k in ("triggered", "reason", "t_s", "detection_latency_s")},
         "pilot_override": {"detected": node.supervisor.override_detected, "t_s": node.supervisor.override_t_s},
@@ -122,12 +125,25 @@ async def _run_node(node: OffboardNode) -> None:
         finished.cancel()
 
 
+async def open_link(opts: FlyOptions, tlog: str) -> Any:
+    """The node's link: pymavlink's own, or MAVSDK's plugins behind the same interface (``mavsdk_link.py``)."""
+    cfg = opts.profile.node
+    ids = {"source_system": cfg.source_system, "source_component": cfg.source_component,
+           "target_system": cfg.target_system, "target_component": cfg.target_component}
+    if opts.backend == "mavsdk":
+        from rasmc_offboard.onboard.mavsdk_link import MavsdkLink, refuse_unsupported
+
+        refuse_unsupported(opts.autopilot, opts.setpoint)
+        return await MavsdkLink.open(opts.url, signing_key_file=cfg.signing_key_file, tlog_path=tlog, **ids)
+    return await MavlinkLink.open(opts.url, signing_key_file=cfg.signing_key_file, tlog_path=tlog, **ids)
+
+
 async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | None, int]:
     """Fly once; returns the summary (None if no vehicle ever answered) and the exit code (``exit_codes``)."""
     flight_log, tlog = log_paths(Path(opts.log_dir), opts.scenario.name)
-    node_cfg = opts.profile.node
     header = {"scenario": opts.scenario.name, "controller": opts.controller, "profile": opts.profile.name,
               "autopilot": opts.autopilot, "setpoint": opts.setpoint, "auto": opts.auto, "url": opts.url,
+              "backend": opts.backend,
               "phases": [{"name": p.name, "start_s": p.start_s, "end_s": p.end_s} for p in opts.scenario.phases],
               "first_event_s": opts.scenario.first_event_s(), "duration_s": opts.scenario.duration_s}
     try:
@@ -136,11 +152,7 @@ async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | N
         print(f"rasmc-offboard fly: --log-dir {opts.log_dir}: {exc.strerror}", file=sys.stderr)
         return None, exit_codes.REFUSED
     try:
-        link = await MavlinkLink.open(opts.url, source_system=node_cfg.source_system,
-                                      source_component=node_cfg.source_component,
-                                      target_system=node_cfg.target_system,
-                                      target_component=node_cfg.target_component,
-                                      signing_key_file=node_cfg.signing_key_file, tlog_path=str(tlog))
+        link = await open_link(opts, str(tlog))
     except LinkError as exc:
         print(f"rasmc-offboard fly: {exc}", file=sys.stderr)
         return None, exit_codes.ERROR

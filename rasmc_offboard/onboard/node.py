@@ -100,6 +100,7 @@ class FlyOptions:
     auto: bool = False
     fault_plan: FaultPlan | None = None
     allow_fault_injection: bool = False
+    backend: str = "pymavlink"  # or "mavsdk" (PX4 only; ``mavsdk_link.py``)
 
 
 @dataclass
