@@ -30,11 +30,11 @@ CONTROLLER = "ftrasmc"
 
 
 def take_off_and_start_node(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str = "hover",
-                            duration_s: float = 15.0, url: str | None = None) -> Node:
+                            duration_s: float = 15.0, url: str | None = None, backend: str = "pymavlink") -> Node:
     pilot.take_off(START_HEIGHT_M)
     pilot.wait("Hold after takeoff", lambda: pilot.mode == "AUTO.LOITER", 20.0)
     return Node(tmp_path, url or sitl.node_url, "px4", scenario(tmp_path, f"px4_{kind}", kind, duration_s),
-                controller=CONTROLLER)
+                "--backend", backend, controller=CONTROLLER)
 
 
 def assert_still(pilot: Pilot, seconds: float, why: str, tolerance_m: float = 1.0) -> None:
@@ -100,10 +100,13 @@ def test_pilot_override_stops_the_node(px4, tmp_path: Path) -> None:
         node.stop()
 
 
-def test_telemetry_loss_hands_back_to_hold(px4, tmp_path: Path) -> None:
+@pytest.mark.parametrize("backend", ["pymavlink", "mavsdk"])
+def test_telemetry_loss_hands_back_to_hold(px4, tmp_path: Path, backend: str) -> None:
+    """Through MAVSDK too: its Hold request is still out when the node closes, and the process must exit."""
     sitl, pilot = px4
     relay = LinkCutter("udp", 14540, 14600)  # PX4 -> 14540 (relay) -> the node on 14600
-    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0, url="udpin://127.0.0.1:14600")
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0, url="udpin://127.0.0.1:14600",
+                                   backend=backend)
     try:
         enter_offboard(pilot, node)
         time.sleep(5.0)
@@ -237,24 +240,3 @@ def test_auto_circle_through_each_backend(px4, tmp_path: Path, backend: str) -> 
         pilot.command(400, 0)
     finally:
         node.stop()
-
-
-def test_mavsdk_backend_telemetry_loss_hands_back_to_hold(px4, tmp_path: Path) -> None:
-    _, pilot = px4
-    relay = LinkCutter("udp", 14540, 14600)
-    pilot.take_off(START_HEIGHT_M)
-    pilot.wait("Hold after takeoff", lambda: pilot.mode == "AUTO.LOITER", 20.0)
-    node = Node(tmp_path, "udpin://127.0.0.1:14600", "px4", scenario(tmp_path, "px4_mavsdk_loss", "hover", 30.0),
-                "--backend", "mavsdk", controller="ftrasmc")
-    try:
-        enter_offboard(pilot, node)
-        time.sleep(5.0)
-        relay.cut = True
-        failsafe = node.wait_event("failsafe", 3.0)
-        assert "telemetry" in str(failsafe.get("reason")), failsafe
-        assert_handed_back_holding(pilot, node)
-        relay.cut = False
-        node.wait(30.0)
-    finally:
-        node.stop()
-        relay.close()

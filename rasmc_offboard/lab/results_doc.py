@@ -48,7 +48,9 @@ SWEEP_HZ = (0.2, 0.35, 0.6, 1.0, 1.5, 2.5, 4.0, 6.0, 10.0)
 BASELINES = ("adrc", "lqr", "pid")
 SWEEP_ACCEL = 1.0  # m/s^2 on x: the paper's d_i amplitude
 SWEEPS = {"paper": "paper", "paper_tuned": "paper", "f450": "f450"}  # profile -> plant
-CAMPAIGNS = (("paper_helix", "paper", "paper_tuned", 250), ("motor_loss_30", "f450", "f450", 100))
+DEFAULT_PROFILE_FOR = {"paper_helix": "paper_tuned", "motor_loss_30": "f450"}  # figure names as before
+CAMPAIGNS = (("paper_helix", "paper", "paper_tuned", 200), ("paper_helix", "paper", "paper_tuned_noisy", 200),
+             ("motor_loss_30", "f450", "f450", 200))  # the 200 draws, seed 0
 HALF_POWER = 1.0 / math.sqrt(2.0)
 
 
@@ -376,7 +378,8 @@ def campaign_section(m: Measured) -> list[str]:
     for command, data, figure in m.campaigns:
         text = data["text"]
         body = text.split("\n\n", 1)[1] if text.startswith("Made by") else text
-        lines += [f"### {data['scenario']} on the {data['plant']} plant", "", f"`{command}`", "", body, "",
+        lines += [f"### {data['scenario']} on the {data['plant']} plant, profile {data['profile']}", "",
+                  f"`{command}`", "", body, "",
                   f"![max position error per run]({figure})", "",
                   "Success by the drawn latency and fault kind (same runs, from the command's `--json`):", ""]
         lines += [*success_by(data["results"], "latency", lambda r: round(r["draw"]["latency_ms"]), " ms"), ""]
@@ -467,8 +470,8 @@ def measure(quick: bool, figures: Path) -> Measured:
         command = "rasmc-offboard " + " ".join(argv)
         log(f"results: {command}")
         out = campaign_command(build_parser().parse_args(argv), command)
-        path = write_histograms(out.data["results"], tuple(CONTROLLERS), figures / f"campaign_{scenario}.png",
-                                command)
+        name = scenario if config == DEFAULT_PROFILE_FOR.get(scenario) else f"{scenario}_{config}"
+        path = write_histograms(out.data["results"], tuple(CONTROLLERS), figures / f"campaign_{name}.png", command)
         campaigns.append((command, {**out.data["campaign"], "text": out.text, "results": out.data["results"]},
                           f"{figures.name}/{path.name}"))
     rotorpy = results_rotorpy.measure(quick, log)

@@ -311,6 +311,50 @@ class TlogWriter:
             self._file = None
 
 
+class Inbox:
+    """Accepted messages waiting for ``recv``, oldest first (at most ``RX_QUEUE``: beyond that the
+    oldest go, counted in ``rx_overflow``), and why the link closed. One task at a time may wait."""
+
+    def __init__(self, stats: LinkStats) -> None:
+        self._stats = stats
+        self._rx: deque[Any] = deque(maxlen=RX_QUEUE)
+        self._waiter: asyncio.Future[None] | None = None
+        self.closed: str | None = None  # why, once closed
+
+    def put(self, msg: Any) -> None:
+        """Queue without waking the reader (``wake`` once a whole datagram is in)."""
+        if len(self._rx) == self._rx.maxlen:
+            self._stats.rx_overflow += 1
+        self._rx.append(msg)
+
+    def wake(self) -> None:
+        if self._waiter is not None and not self._waiter.done():
+            self._waiter.set_result(None)
+
+    def close(self, why: str) -> None:
+        self.closed = why
+        self.wake()
+
+    async def get(self, timeout: float | None) -> Any | None:
+        """The next message; None after ``timeout`` seconds without one. Raises LinkClosed once
+        closed and every message received before is taken."""
+        try:
+            async with asyncio.timeout(timeout):
+                while not self._rx:
+                    if self.closed is not None:
+                        raise LinkClosed(self.closed)
+                    if self._waiter is not None:
+                        raise RuntimeError("another task is already waiting in recv()")
+                    self._waiter = asyncio.get_running_loop().create_future()
+                    try:
+                        await self._waiter
+                    finally:
+                        self._waiter = None
+        except TimeoutError:
+            return None
+        return self._rx.popleft()
+
+
 class MavlinkLink:
     """One MAVLink connection to one autopilot. Open with ``await MavlinkLink.open(url, ...)``.
 
@@ -336,9 +380,7 @@ class MavlinkLink:
         self._bad_types = (dialect.MAVLink_bad_data, dialect.MAVLink_unknown)
         self._unknown_type = dialect.MAVLink_unknown
         self._tlog: TlogWriter | None = None
-        self._rx: deque[Any] = deque(maxlen=RX_QUEUE)
-        self._waiter: asyncio.Future[None] | None = None
-        self._closed: str | None = None  # why, once closed
+        self._inbox = Inbox(self.stats)
         self._transport: Transport | None = None
 
     @classmethod
@@ -388,25 +430,7 @@ class MavlinkLink:
     async def recv(self, timeout: float | None = None) -> Any | None:
         """The next accepted message, in arrival order; None after ``timeout`` seconds without one.
         Raises LinkClosed once the link is closed and every message received before is taken."""
-        try:
-            async with asyncio.timeout(timeout):
-                while not self._rx:
-                    if self._closed is not None:
-                        raise LinkClosed(self._closed)
-                    if self._waiter is not None:
-                        raise RuntimeError("another task is already waiting in recv()")
-                    self._waiter = asyncio.get_running_loop().create_future()
-                    try:
-                        await self._waiter
-                    finally:
-                        self._waiter = None
-        except TimeoutError:
-            return None
-        return self._rx.popleft()
-
-    def _wake(self) -> None:
-        if self._waiter is not None and not self._waiter.done():
-            self._waiter.set_result(None)
+        return await self._inbox.get(timeout)
 
     def data_received(self, data: bytes, addr: Address | None) -> bool:
         """Transport callback: parse, count, filter and queue; True when a frame was accepted."""
@@ -437,15 +461,13 @@ class MavlinkLink:
             elif self.source_filter.accepts(msg):
                 self.stats.frames_in += 1
                 self._log(msg.get_msgbuf())
-                if len(self._rx) == self._rx.maxlen:
-                    self.stats.rx_overflow += 1
-                self._rx.append(msg)
+                self._inbox.put(msg)
                 accepted = True
             else:
                 self.stats.foreign_dropped += 1
                 self._log(msg.get_msgbuf())
         if accepted:
-            self._wake()
+            self._inbox.wake()
         return accepted
 
     def _rescan(self, candidate: bytes) -> bytes:
@@ -478,8 +500,7 @@ class MavlinkLink:
 
     def connection_lost(self, exc: Exception | None) -> None:
         """Transport callback: the TCP peer or the serial device is gone."""
-        self._closed = f"{self.endpoint}: " + (f"lost ({exc})" if exc else "closed by the other end")
-        self._wake()
+        self._inbox.close(f"{self.endpoint}: " + (f"lost ({exc})" if exc else "closed by the other end"))
 
     # -- sending -------------------------------------------------------------------------------
 
@@ -490,11 +511,12 @@ class MavlinkLink:
         self.mav.send(msg)
 
     def _write_frame(self, frame: bytes) -> None:
-        if self._closed is not None or self._transport is None:
-            raise LinkClosed(self._closed or "link not open")
+        closed = self._inbox.closed
+        if closed is not None or self._transport is None:
+            raise LinkClosed(closed or "link not open")
         if not self._transport.write(frame):
-            if self._closed is not None:  # the write found the device gone
-                raise LinkClosed(self._closed)
+            if self._inbox.closed is not None:  # the write found the device gone
+                raise LinkClosed(self._inbox.closed)
             self.stats.tx_dropped += 1
             return
         self.stats.frames_out += 1
@@ -525,9 +547,7 @@ class MavlinkLink:
         if self._transport is None:
             return
         transport, self._transport = self._transport, None
-        if self._closed is None:
-            self._closed = f"{self.endpoint}: closed"
-        self._wake()
+        self._inbox.close(self._inbox.closed or f"{self.endpoint}: closed")
         try:
             await transport.close()
         finally:

@@ -36,10 +36,10 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import math
+import sys
 import threading
 import time
 import types
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -48,7 +48,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard.core import frames, modes
 from rasmc_offboard.core.config import InputError
-from rasmc_offboard.onboard.link import RX_QUEUE, LinkClosed, LinkError, LinkStats, TlogWriter, parse_url
+from rasmc_offboard.onboard.link import Inbox, LinkClosed, LinkError, LinkStats, TlogWriter, parse_url
 
 RESEND_GUARD_S = 0.5  # > the node's own telemetry watchdog (0.3 s), < PX4's COM_OF_LOSS_T default (1 s)
 GUARD_PERIOD_S = 0.05
@@ -102,6 +102,13 @@ def mavsdk_url(url: str) -> str:
     return f"{'tcpout' if ep.scheme == 'tcp' else ep.scheme}://{host}:{ep.port}"
 
 
+def _log_to_stderr(level: Any, message: str, _file: str | None, _line: int) -> bool:
+    """MAVSDK's warnings and errors to stderr (beside the status line); its debug and info nowhere."""
+    if level.name in ("WARN", "ERROR"):
+        print(f"mavsdk {level.name.lower()}: {message}", file=sys.stderr)
+    return True  # MAVSDK's own printing (to stdout) stays off
+
+
 Start = Callable[[Callable[[Any], None]], None]  # starts one MAVSDK request; it calls back once with the result
 
 
@@ -141,11 +148,9 @@ class MavsdkLink:
         self.stats = MavsdkStats()
         self.mav = mavlink.MAVLink(types.SimpleNamespace(write=lambda _b: None), source_system, source_component)
         self._loop = asyncio.get_running_loop()
-        self._rx: deque[Any] = deque(maxlen=RX_QUEUE)
-        self._waiter: asyncio.Future[None] | None = None
-        self._closed: str | None = None
+        self._inbox = Inbox(self.stats)
         self._tlog: TlogWriter | None = None
-        self._pending: set[tuple[int, float]] = set()  # commands (id, param1) in MAVSDK's hands
+        self._pending: set[tuple[Any, Any]] = set()  # requests in MAVSDK's hands: (command, param1), ("param", name)
         self._attitude_ms: int | None = None
         self._rates = (0.0, 0.0, 0.0)
         self._position: Any = None  # a PositionVelocityNed not yet sent on (its stamp was not newer)
@@ -178,7 +183,7 @@ class MavsdkLink:
                 from None
         murl = mavsdk_url(url)
         link = cls(url, target_system, source_system, source_component)
-        mavsdk.log_subscribe(lambda *_a: True)  # MAVSDK logs to stdout, where `fly` prints its JSON
+        mavsdk.log_subscribe(_log_to_stderr)  # MAVSDK logs to stdout, where `fly` prints its JSON
         link._mavsdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(
             mavsdk.ComponentType.COMPANION_COMPUTER))
         result = link._mavsdk.add_any_connection(murl)
@@ -194,7 +199,7 @@ class MavsdkLink:
     # --- discovery and subscriptions (MAVSDK's threads post to the loop) ------------------------
 
     def _attach(self, system: Any) -> None:
-        if system is None or self._closed is not None:
+        if system is None or self._inbox.closed is not None:
             return
         if system.get_system_id() != self.target_system:
             self._close(f"MAVSDK found system {system.get_system_id()}, the profile expects {self.target_system}")
@@ -225,19 +230,16 @@ class MavsdkLink:
     def _posting(self, handler: Callable[[Any, float], None]) -> Callable[[Any, Any], None]:
         """A MAVSDK callback that hands its data, and when it came, to ``handler`` on the loop."""
         def callback(data: Any, _user_data: Any) -> None:
-            if self._closed is None:
+            if self._inbox.closed is None:
                 self._loop.call_soon_threadsafe(handler, data, time.monotonic())
         return callback
 
     def _push(self, msg: Any) -> None:
-        if len(self._rx) == self._rx.maxlen:
-            self.stats.rx_overflow += 1
-        self._rx.append(msg)
+        self._inbox.put(msg)
         self.stats.frames_in += 1
         if self._tlog is not None:
             self._tlog.write(msg.pack(self.mav))
-        if self._waiter is not None and not self._waiter.done():
-            self._waiter.set_result(None)
+        self._inbox.wake()
 
     def _on_euler(self, e: Any, _t: float) -> None:
         ms = int(e.timestamp_us // 1000)
@@ -298,28 +300,14 @@ class MavsdkLink:
 
     async def recv(self, timeout: float | None = None) -> Any | None:
         """The next message, in arrival order; None after ``timeout``; LinkClosed once closed and drained."""
-        try:
-            async with asyncio.timeout(timeout):
-                while not self._rx:
-                    if self._closed is not None:
-                        raise LinkClosed(self._closed)
-                    if self._waiter is not None:
-                        raise RuntimeError("another task is already waiting in recv()")
-                    self._waiter = self._loop.create_future()
-                    try:
-                        await self._waiter
-                    finally:
-                        self._waiter = None
-        except TimeoutError:
-            return None
-        return self._rx.popleft()
+        return await self._inbox.get(timeout)
 
     # --- sending ----------------------------------------------------------------------------------
 
     def send(self, msg: Any) -> None:
         """Carry out one message of the node's through MAVSDK (see the module docstring)."""
-        if self._closed is not None:
-            raise LinkClosed(self._closed)
+        if self._inbox.closed is not None:
+            raise LinkClosed(self._inbox.closed)
         if self._tlog is not None:
             self._tlog.write(msg.pack(self.mav))
         kind = msg.get_type()
@@ -461,7 +449,7 @@ class MavsdkLink:
 
     def _finish_call(self, key: Any, done: Callable[[Any], None], result: Any) -> None:
         self._pending.discard(key)
-        if self._closed is None:
+        if self._inbox.closed is None:
             done(result)
 
     # --- the re-send guard (a thread: it must work while the loop is stalled) -------------------------
@@ -481,10 +469,8 @@ class MavsdkLink:
     # --- closing ----------------------------------------------------------------------------------
 
     def _close(self, why: str) -> None:
-        if self._closed is None:
-            self._closed = why
-            if self._waiter is not None and not self._waiter.done():
-                self._waiter.set_result(None)
+        if self._inbox.closed is None:
+            self._inbox.close(why)
 
     async def close(self) -> None:
         self._close("closed")
