@@ -85,9 +85,10 @@ controllers:
     #   prototype_circle (the issue's F450 benchmark set): every point with position <= 10 beats the best
     #   baseline in every phase; 14 loses motor_loss_30's nominal phase (noise). Picked 8 and 20 then.
     #   Attitude lowered to 8: with 15-20 ms of measurement latency (the campaign draws 0-20 ms) a 20 rad/s
-    #   observer cancelled its own delayed response and went unstable before any fault (42 of 45 draws at
+    #   observer cancelled its own delayed response and went unstable, most before any fault (42 of 45 draws at
     #   15 ms failed). motor_loss_30 campaign, draws 0-99 (--runs 100 --seed 0 --controller ftrasmc),
-    #   attitude {6, 8, 10, 12, 20} x position {6, 8}: position 8 with attitude 6 / 8 / 10 / 12 / 20
+    #   --config a profile of base: f450 with these two observers; attitude {6, 8, 10, 12, 20} x
+    #   position {6, 8}: position 8 with attitude 6 / 8 / 10 / 12 / 20
     #   succeeds in 74 / 73 / 70 / 63 / 42 %; on the benchmark scenarios 8 costs motor_loss_30's fault phase
     #   0.039 -> 0.050 m max (still below every baseline); wind_gust and prototype_circle are unchanged.
     # - attitude surfaces: RASMC's (10, 20) for this airframe (below), the motors' 33 rad/s above them.

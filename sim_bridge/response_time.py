@@ -13,6 +13,8 @@ import time
 from collections import deque
 from typing import Any
 
+from rasmc_offboard.core.latency import percentiles_ms
+
 MAX_SAMPLES = 200_000
 
 
@@ -33,11 +35,5 @@ class ResponseTimer:
             self.samples.append(time.perf_counter() - self._sent)
 
     def summary(self) -> dict[str, Any]:
-        if not self.samples:
-            return {"n": 0, "p50": None, "p99": None, "max": None}
-        ordered = sorted(self.samples)
-
-        def ms(q: float) -> float:
-            return round(ordered[min(len(ordered) - 1, int(q * (len(ordered) - 1) + 0.5))] * 1000.0, 3)
-
-        return {"n": len(ordered), "p50": ms(0.5), "p99": ms(0.99), "max": round(ordered[-1] * 1000.0, 3)}
+        figures = percentiles_ms(self.samples)
+        return {"n": len(self.samples), **{k: None if v is None else round(v, 3) for k, v in figures.items()}}

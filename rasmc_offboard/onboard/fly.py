@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from rasmc_offboard.core.latency import percentiles_ms
 from rasmc_offboard.core.progress import StatusLine
 from rasmc_offboard.onboard import exit_codes
 from rasmc_offboard.onboard.autopilot_setup import NodeError, NodeRefusal
@@ -27,17 +28,6 @@ from rasmc_offboard.onboard.node import FlyOptions, OffboardNode
 from rasmc_offboard.onboard.sd_notify import SystemdNotifier
 
 STATUS_PERIOD_S = 0.25
-
-
-def _percentiles_ms(values: list[float]) -> dict[str, float | None]:
-    if not values:
-        return {"p50": None, "p99": None, "max": None}
-    ordered = sorted(values)
-
-    def pick(q: float) -> float:
-        return ordered[min(len(ordered) - 1, int(q * (len(ordered) - 1) + 0.5))] * 1000.0
-
-    return {"p50": pick(0.5), "p99": pick(0.99), "max": ordered[-1] * 1000.0}
 
 
 def _jitter(ticks: list[float], period_s: float) -> list[float]:
@@ -53,7 +43,7 @@ def log_paths(log_dir: Path, scenario: str) -> tuple[Path, Path]:
 def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
     stats = node.stats
     period = 1.0 / node.control_hz
-    jitter = _percentiles_ms(_jitter(stats.tick_wall_s, period))
+    jitter = percentiles_ms(_jitter(stats.tick_wall_s, period))
     return {
         "outcome": {"reason": node.outcome.reason, "detail": node.outcome.detail},
         "link": {
@@ -61,7 +51,7 @@ def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
             "rejected_frames": node.link.stats.rejected_frames, "foreign_dropped": node.link.stats.foreign_dropped,
             "telemetry_rejected": dict(node.telemetry.rejected),
             "nonfinite_setpoints_blocked": stats.nonfinite_setpoints_blocked,
-            "latency_ms": _percentiles_ms(stats.latency_s),
+            "latency_ms": percentiles_ms(stats.latency_s),
             "loop_jitter_ms": {"p50": jitter["p50"], "p99": jitter["p99"]},
             "lockstep": node.lockstep,
             "backend": node.opts.backend,

@@ -21,8 +21,8 @@ plugins, so the state machine, safety rules and logs are the node's own:
   sends its own HEARTBEAT; MAVSDK already sends one as a companion computer, so the node's is dropped.
 
 **MAVSDK re-sends the last setpoint at 20 Hz for as long as the vehicle shows OFFBOARD**, even when
-the node stops producing them (measured against a fake autopilot: 40 setpoints in every 2 s, for as
-long as it was left). A stalled node would then hide behind a live stream, and PX4's offboard-loss
+the node stops producing them (``tests/test_mavsdk_backend.py`` sees them go on against a fake
+autopilot while the node is silent). A stalled node would then hide behind a live stream, and PX4's offboard-loss
 failsafe (``COM_OF_LOSS_T``) would never fire. So a guard thread, independent of the event loop,
 calls Offboard ``stop`` (PX4 Hold) when no setpoint came from the node for ``RESEND_GUARD_S`` in
 OFFBOARD, and counts it in ``stats.resend_stops``.
@@ -163,6 +163,7 @@ class MavsdkLink:
         self._mavsdk: Any = None
         self._system: Any = None
         self._plugins: dict[str, Any] = {}
+        self._offboard: tuple[Any, Any, Any] = (None, None, None)  # the plugin and its setpoint types
         self._subscriptions: list[tuple[Any, Callable[[Any], None]]] = []
 
     @classmethod
@@ -207,12 +208,14 @@ class MavsdkLink:
         from mavsdk.plugins.action import Action
         from mavsdk.plugins.failure import Failure
         from mavsdk.plugins.info import Info
-        from mavsdk.plugins.offboard import Offboard
+        from mavsdk.plugins.offboard import Attitude, AttitudeRate, Offboard
         from mavsdk.plugins.param import Param
         from mavsdk.plugins.telemetry import Telemetry
         self._system = system
         self._plugins = {"action": Action(system), "failure": Failure(system), "info": Info(system),
                          "offboard": Offboard(system), "param": Param(system), "telemetry": Telemetry(system)}
+        # Looked up once: every setpoint (50-200 Hz) goes through them.
+        self._offboard = (self._plugins["offboard"], Attitude, AttitudeRate)
         tel = self._plugins["telemetry"]
         for subscribe, unsubscribe, handler in (
                 (tel.subscribe_attitude_euler, tel.unsubscribe_attitude_euler, self._on_euler),
@@ -330,15 +333,14 @@ class MavsdkLink:
         self.stats.frames_out += 1
 
     def _setpoint(self, msg: Any) -> None:
-        from mavsdk.plugins.offboard import Attitude, AttitudeRate
-        offboard = self._plugins["offboard"]
+        offboard, attitude, attitude_rate = self._offboard
         if msg.type_mask == 128:
             rates = (math.degrees(msg.body_roll_rate), math.degrees(msg.body_pitch_rate),
                      math.degrees(msg.body_yaw_rate))
-            offboard.set_attitude_rate(AttitudeRate(*rates, msg.thrust))
+            offboard.set_attitude_rate(attitude_rate(*rates, msg.thrust))
         elif msg.type_mask == 7:
             roll, pitch, yaw = (math.degrees(a) for a in frames.euler_from_quat(tuple(msg.q)))
-            offboard.set_attitude(Attitude(roll, pitch, yaw, msg.thrust))
+            offboard.set_attitude(attitude(roll, pitch, yaw, msg.thrust))
         else:
             self.stats.untranslated += 1
             return
