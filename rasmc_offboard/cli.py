@@ -275,13 +275,12 @@ def cmd_tune(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.lab.bench import run_benchmarks
+    from rasmc_offboard.lab.bench import DEFAULT_INSTANCE_BASE, goals_table, run_benchmarks
 
     skip = tuple(name.strip() for name in (args.skip or "").split(",") if name.strip())
-    from rasmc_offboard.lab.bench import goals_table
-
+    base = DEFAULT_INSTANCE_BASE if args.instance_base is None else args.instance_base
     results = run_benchmarks(quick=args.quick, skip=skip, log=lambda line: print(line, file=sys.stderr, flush=True),
-                             instance_base=args.instance_base)
+                             instance_base=base)
     print(goals_table(results))
     _write_json(args.json, _clean(results))
     return 0
@@ -415,8 +414,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="measure speed (a benchmark, not a test): each figure beside its goal")
     p.add_argument("--json", metavar="FILE", help="write every number (and the goals) here")
-    p.add_argument("--instance-base", type=int, default=80, metavar="N",
-                   help="SITL instances N..N+6 (default 80, clear of the tests' 1-39 and their partners 41-79)")
+    p.add_argument("--instance-base", type=int, default=None, metavar="N",
+                   help="SITL instances N..N+8 (default 290, clear of the tests'); refused when their ports are in use")
     p.add_argument("--quick", action="store_true",
                    help="shorter: fewer repeats, 200-run campaigns (1000-run figures null), a 15 s memory flight")
     p.add_argument("--skip", metavar="A,B", help="sections to leave out: controller, plant, offline, sitl, latency, "

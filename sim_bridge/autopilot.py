@@ -28,9 +28,12 @@ behaviour follows PX4 (or ArduPilot Copter with that personality) where a client
   (half thrust) act on the motor thrusts through a quad-X mixer; PX4 itself supports OFF and
   makes WRONG a bad ESC report only, which has no physical effect a simulator could show.
 
-Scenario time 0 is the first entry into the companion's mode (PX4 OFFBOARD, ArduPilot
-GUIDED_NOGPS, or GUIDED once it flies a setpoint): ``origin_s`` is set then, and the
-plant's perturbations are offset to match however often the ground resets the plant.
+Scenario time 0 is the moment the companion can first see that it has control: the first
+HEARTBEAT that shows its mode (PX4 OFFBOARD, ArduPilot GUIDED_NOGPS; ArduPilot sends one at the
+change, PX4 at its next 1 Hz beat), or in ArduPilot GUIDED the first setpoint it flies. The node
+starts its trajectory on that HEARTBEAT, so the scenario's disturbances and faults meet the
+trajectory where the offline run has them. ``origin_s`` is set then, and the plant's
+perturbations are offset to match however often the ground resets the plant.
 """
 
 from __future__ import annotations
@@ -188,7 +191,8 @@ class Autopilot:
         self._climb_integral = 0.0
         self._stale_hold = False
         self.state = plant.measured_state()
-        self.changed = False  # mode or arming changed since the link last looked (extra HEARTBEAT)
+        self.mode_changed = False  # since the link last looked (ArduPilot: an extra HEARTBEAT)
+        self._clock_on_heartbeat = False  # in the companion's mode, not yet shown in a HEARTBEAT
         self.statustexts: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) for the bridge to send
         self._rtl_phase = "idle"  # PX4 Return: climb, move, descend, hold, land, idle
         self._rtl_alt = 0.0  # its return altitude above home
@@ -230,7 +234,6 @@ class Autopilot:
 
     def _event(self, text: str) -> None:
         self.counters.events.append(f"{self.t:.3f} {text}")
-        self.changed = True
 
     def _enter(self, mode: Mode, why: str) -> None:
         if mode.name == self.mode.name and self.activity == mode.behaviour:
@@ -243,15 +246,21 @@ class Autopilot:
             self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
         if mode.behaviour == Behaviour.RETURN:
             self._start_return(st)
-        if mode.name == self.personality.companion_mode:
-            self._start_scenario_clock()
+        self._clock_on_heartbeat = mode.name == self.personality.companion_mode
+        self.mode_changed = True
         self._event(f"mode {mode.name} ({why})")
 
-    def _start_scenario_clock(self) -> None:
+    def heartbeat_sent(self) -> None:
+        """A HEARTBEAT went to the companion: the first that shows its mode starts the scenario."""
+        if self._clock_on_heartbeat:
+            self._clock_on_heartbeat = False
+            self._start_scenario_clock("first HEARTBEAT in the companion's mode")
+
+    def _start_scenario_clock(self, why: str) -> None:
         if self.origin_s is None:
             self.origin_s = self.t
             self._sync_origin()
-            self._event("scenario time 0 (first offboard entry)")
+            self._event(f"scenario time 0 ({why})")
 
     # --- commands (MAV_RESULT) -----------------------------------------------------------
 
@@ -479,7 +488,8 @@ class Autopilot:
         if b == Behaviour.OFFBOARD:
             if sp is not None and self._offboard_fresh():
                 self._stale_hold = False
-                self._start_scenario_clock()  # ArduPilot GUIDED: from the first setpoint it flies
+                if self.mode.name != self.personality.companion_mode:  # ArduPilot GUIDED flying a setpoint
+                    self._start_scenario_clock("first setpoint flown in GUIDED")
                 return self._fly_setpoint(t, st, sp)
             if sp is not None and not self._stale_hold:  # ArduPilot: level out and hold where it is
                 self._stale_hold = True

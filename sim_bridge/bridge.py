@@ -37,6 +37,7 @@ from sim_bridge.telemetry import GCS_RATES, ONBOARD_RATES, Streams, Telemetry, s
 
 # Without --config: the plant's profile, with limits for the simulated autopilot (paper.yaml has none).
 DEFAULT_PROFILE = {"paper": "paper_limited"}
+HEARTBEAT_ID = 0
 INNER_HZ_MIN = 250.0  # the floor for the inner loop; PX4 SITL runs its rate loop at 250 Hz
 RESYNC_S = 0.25  # further behind the wall clock than this, pacing gives up catching up
 POLL_MAX_S = 0.05
@@ -198,10 +199,11 @@ class Bridge:
         if step % self.inner_steps == 0:
             ap.tick()
         self._streams_due(step)
-        if ap.changed:
-            ap.changed = False
-            for ep in self.endpoints:
-                self._send(ep, self.telemetry.heartbeat())
+        if ap.mode_changed:
+            ap.mode_changed = False
+            if ap.personality.heartbeat_on_mode_change:
+                for ep in self.endpoints:
+                    self._send(ep, self.telemetry.heartbeat())
         self._send_statustexts()
 
     def _send_statustexts(self) -> None:
@@ -233,8 +235,11 @@ class Bridge:
     def _send(self, ep: Endpoint, msg: object) -> None:
         frame = ep.encode(msg)  # type: ignore[arg-type]
         if ep is self.api:
-            if msg.get_msgId() == TICK_MSG_IDS[-1] and not self.lockstep.attached:  # type: ignore[attr-defined]
+            msg_id = msg.get_msgId()  # type: ignore[attr-defined]
+            if msg_id == TICK_MSG_IDS[-1] and not self.lockstep.attached:
                 self.response.attitude_sent()
+            elif msg_id == HEARTBEAT_ID:
+                self.ap.heartbeat_sent()
             self._send_api(frame, None)
         else:
             ep.send_frame(frame)

@@ -10,9 +10,11 @@ from __future__ import annotations
 import argparse
 import ipaddress
 import math
+import os
 import signal
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 from rasmc_offboard.core.config import ConfigError, InputError
 from sim_bridge.bridge import GCS_PORT, Bridge, BridgeOptions, api_ports, gcs_ports
@@ -103,6 +105,18 @@ def _version(text: str) -> tuple[int, int]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected MAJOR.MINOR, e.g. 1.13") from None
     return major, minor
+
+
+def run() -> NoReturn:
+    """The console script: ``main``, then out without the interpreter's teardown.
+
+    By then the status JSON is written, the sockets are closed and the output is flushed; what
+    is left is Python and Numba freeing every object one by one, measured at 0.35-0.45 s, which
+    every ``sitl`` run and test waited through."""
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def main(argv: list[str] | None = None) -> int:

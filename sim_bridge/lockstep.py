@@ -9,6 +9,9 @@ same with an example):
    rate is not a whole number of physics steps and milliseconds, or when another client is
    attached; UNSUPPORTED when the bridge runs in real time (so does a real PX4, so a node
    that always tries to attach falls back to real time by itself). ``param1 = 0`` detaches.
+   The attached client may attach again with another rate (the node does, to watch a landing
+   at ``LOCKSTEP_MONITOR_HZ``): the tick pending then is still answered as usual, and the next
+   tick is the next multiple of the new period.
 2. Ticks. From then on simulated time moves in ticks of ``1/R`` s. At each tick ``T`` (ms
    since boot) the bridge sends, to that client's link, ``LOCAL_POSITION_NED`` and then
    ``ATTITUDE``, both stamped ``time_boot_ms = T``; ``ATTITUDE`` is the tick marker. While a
@@ -94,9 +97,10 @@ class Lockstep:
         period_ms = 1000.0 / rate
         if abs(steps - round(steps)) > 1e-6 or abs(period_ms - round(period_ms)) > 1e-6 or round(steps) < 1:
             return 2
+        if self.client != (sysid, compid):
+            self.pending_ms = None  # a re-attach only changes the rate: its pending tick still waits
         self.client = (sysid, compid)
         self.period_steps = round(steps)
-        self.pending_ms = None
         self.ever_attached = True
         self.consecutive_timeouts = 0
         return 0

@@ -167,6 +167,18 @@ class LockstepClient:
                 return tick
         raise BridgeTimeoutError(f"takeoff did not settle: {tick}")
 
+    def fly_until_mode(self, tick: Tick, custom_mode: int, answer: Callable[[Tick], None], rate_hz: float,
+                       timeout_s: float = 1.5) -> Tick:
+        """Answer ticks until a HEARTBEAT shows ``custom_mode``; returns that tick, not yet answered.
+
+        A mode change shows in the next HEARTBEAT: ArduPilot sends one at once, PX4 once a second."""
+        for _ in range(round(timeout_s * rate_hz)):
+            if self.mode() == custom_mode:
+                return tick
+            answer(tick)
+            tick = self.next_tick()
+        raise BridgeTimeoutError(f"mode {custom_mode} not in a HEARTBEAT within {timeout_s:g} s: {self.mode()}")
+
     def mode(self) -> int:
         return self.wait_heartbeat().custom_mode
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import socket
+
 import pytest
 
 from rasmc_offboard import cli
@@ -52,10 +54,17 @@ def test_a_miss_is_a_miss() -> None:
     assert by_figure["offline_rtf"]["pass"] is None
 
 
-def test_the_default_instances_are_clear_of_the_tests_and_the_base_is_checked(
-        capsys: pytest.CaptureFixture[str]) -> None:
-    used = range(bench.DEFAULT_INSTANCE_BASE, bench.DEFAULT_INSTANCE_BASE + bench.INSTANCES_USED)
-    # the tests take 1-39; instance N shares a port with N+40 and N-40
-    assert not {n for i in used for n in (i - 40, i, i + 40)} & set(range(1, 40))
+def test_the_instance_base_is_checked(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["bench", "--instance-base", "395"]) == 2
     assert "--instance-base 395: expected 0..392" in capsys.readouterr().err
+
+
+def test_a_base_whose_ports_are_taken_is_refused_before_anything_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    base = 350  # its instances 350-358 belong to no test
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as held:
+        held.bind(("127.0.0.1", 14540 + base + 3 + 40))  # the memory flight's bridge port, as a second bench holds it
+        assert cli.main(["bench", "--instance-base", str(base), "--quick", "--skip", ",".join(SLOW)]) == 2
+    err = capsys.readouterr().err
+    assert f"instance {base + 3}: UDP port 127.0.0.1:{14580 + base + 3} is in use" in err
+    assert "choose another --instance-base" in err
+    bench.check_instance_base(base)  # free again

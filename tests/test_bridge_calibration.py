@@ -78,8 +78,8 @@ def start_px4(c: LockstepClient) -> tuple[Tick, float]:
     yaw = tick.euler_ned[2]
     tick = c.fly(tick, 1.2, lambda t: c.answer_attitude(t, 0.0, 0.0, yaw, hover), RATE_HZ)
     assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == 0
+    tick = c.fly_until_mode(tick, PX4_OFFBOARD, lambda t: c.answer_attitude(t, 0.0, 0.0, yaw, hover), RATE_HZ)
     tick = c.fly(tick, 1.0, lambda t: c.answer_attitude(t, 0.0, 0.0, yaw, hover), RATE_HZ)
-    assert c.mode() == PX4_OFFBOARD
     return tick, hover
 
 
@@ -140,3 +140,43 @@ def test_ardupilot_shaping_and_boost_follow_their_parameters() -> None:
     (lag_slow, rise_slow), (lag_fast, rise_fast) = responses[0.15], responses[0.05]
     assert rise_fast < 0.6 * rise_slow and lag_fast < lag_slow - 0.01, responses
     assert abs(climb[1.0]) < 0.15 and climb[0.0] > 0.4, climb
+
+
+@pytest.mark.parametrize(("autopilot", "instance"), [("px4", 371), ("ardupilot", 372)])
+def test_a_mode_change_shows_in_the_heartbeat_when_the_real_autopilot_shows_it(
+        autopilot: str, instance: int, tmp_path: Path) -> None:
+    """ArduCopter sends a HEARTBEAT at once on a mode change (Copter::set_mode); PX4's is a 1 Hz stream,
+    so the change shows at its next beat (SIH: 0.5-0.7 s after the ACK). The scenario's clock starts on
+    the HEARTBEAT that shows the companion's mode: the node starts its trajectory on that one."""
+    status = tmp_path / "status.json"
+    args = ["--instance", str(instance), "--lockstep", "--lockstep-timeout", "5", "--no-gcs", "--plant", "f450",
+            "--autopilot", autopilot, "--status-json", str(status)]
+    with BridgeProcess(args):
+        c = LockstepClient(instance)
+        try:
+            if autopilot == "px4":
+                tick = c.takeoff(RATE_HZ)
+                hover, target = c.param("MPC_THR_HOVER"), PX4_OFFBOARD
+                tick = c.fly(tick, 1.2, lambda t: c.answer_attitude(t, 0.0, 0.0, t.euler_ned[2], hover), RATE_HZ)
+                tick = c.next_tick()
+                asked_ms = tick.time_boot_ms
+                assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == 0
+            else:
+                tick, hover = start_ardupilot(c)
+                tick, target = c.next_tick(), GUIDED
+                asked_ms = tick.time_boot_ms
+                assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, GUIDED) == 0
+            level = lambda t: c.answer_attitude(t, 0.0, 0.0, t.euler_ned[2], hover)  # noqa: E731
+            shown = c.fly_until_mode(tick, target, level, RATE_HZ)
+            level(shown)
+        finally:
+            c.close()
+    delay_ms = shown.time_boot_ms - asked_ms
+    if autopilot == "px4":
+        assert 0 < delay_ms <= 1000 + 10 and shown.time_boot_ms % 1000 <= 10, (asked_ms, shown.time_boot_ms)
+        events = json.loads(status.read_text())["events"]
+        (origin,) = [e for e in events if "scenario time 0" in e]
+        assert "first HEARTBEAT in the companion's mode" in origin
+        assert 0 <= shown.time_boot_ms - round(float(origin.split()[0]) * 1000) <= 10, (origin, shown)
+    else:
+        assert delay_ms <= 10, (asked_ms, shown.time_boot_ms)  # the next tick

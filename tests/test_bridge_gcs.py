@@ -202,6 +202,7 @@ def test_px4_return_climbs_flies_home_and_lands_in_auto_rtl_then_disarms() -> No
             distance = math.hypot(tick.position_ned[0], tick.position_ned[1])
             assert 5.8 < distance < 6.2
             assert c.command(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH) == ACCEPTED
+            tick = c.fly_until_mode(tick, RTL, c.answer_hold, RATE_HZ)  # PX4's next 1 Hz HEARTBEAT
             track, modes = [], set()
             for _ in range(round(60 * RATE_HZ)):
                 c.answer_hold(tick)

@@ -51,10 +51,7 @@ def enter_offboard(c: LockstepClient, tick: Tick, answer) -> Tick:
     tick = fly(c, tick, 1.2, answer)  # a fresh setpoint is PX4's entry rule; a longer stream does no harm
     tick = c.next_tick()
     assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ACCEPTED
-    answer(tick)
-    tick = c.next_tick()
-    assert c.mode() == OFFBOARD
-    return tick
+    return c.fly_until_mode(tick, OFFBOARD, answer, RATE_HZ)  # PX4's next 1 Hz HEARTBEAT shows it
 
 
 def test_signs_agree_with_px4(tmp_path: Path) -> None:
@@ -118,9 +115,7 @@ def test_offboard_needs_a_fresh_setpoint_and_fails_safe(tmp_path: Path) -> None:
         level(tick)
         tick = c.next_tick()
         assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ACCEPTED
-        level(tick)
-        tick = c.next_tick()
-        assert c.mode() == OFFBOARD
+        tick = c.fly_until_mode(tick, OFFBOARD, level, RATE_HZ)
         tick = fly(c, tick, 0.2, level)
         last_valid = tick.time_boot_ms
         # Non-finite setpoints still answer the lockstep ticks but are no proof of life: the loss
@@ -129,11 +124,13 @@ def test_offboard_needs_a_fresh_setpoint_and_fails_safe(tmp_path: Path) -> None:
             c.answer_attitude(tick, nan, 0.0, 0.0, nan)
             tick = c.next_tick()
         assert c.mode() == LAND
-        loss_after_s = (tick.time_boot_ms - last_valid) / 1000.0
-        assert 0.5 <= loss_after_s <= 0.5 + 3.0 / RATE_HZ
+        seen_after_s = (tick.time_boot_ms - last_valid) / 1000.0
+        assert 0.5 <= seen_after_s <= 0.5 + 1.0 + 3.0 / RATE_HZ  # shown by PX4's next 1 Hz HEARTBEAT
     data = json.loads(status.read_text())
     assert data["setpoints_rejected"] >= 25 and data["vehicle"]["failsafes"] == 1
-    assert any("offboard loss" in e for e in data["events"])
+    (loss,) = [e for e in data["events"] if "offboard loss" in e]
+    loss_after_s = float(loss.split()[0]) - last_valid / 1000.0
+    assert 0.5 <= loss_after_s <= 0.5 + 3.0 / RATE_HZ, loss  # the failsafe itself: COM_OF_LOSS_T after it
 
 
 def test_pilot_switch_and_offboard_requests_after_override(tmp_path: Path) -> None:

@@ -154,7 +154,10 @@ def test_pilot_override_stops_the_stream_and_the_node_lets_go(tmp_path: Path, au
     bridge = json.loads(status.read_text())
     override_s = next(float(e.split()[0]) for e in bridge["events"] if e.endswith(f"mode {takeback} (commanded)"))
     sent = attitude_setpoints(tmp_path)
-    assert max(sent) / 1000.0 <= override_s + 0.025, "setpoints after the pilot took over"  # one 50 Hz tick
+    # The node sees the change in the next HEARTBEAT: ArduPilot sends one at once, PX4 within a second
+    # (its setpoints meanwhile are ignored outside OFFBOARD); then at most one more 50 Hz tick.
+    heartbeat_s = 1.0 if autopilot == "px4" else 0.0
+    assert max(sent) / 1000.0 <= override_s + heartbeat_s + 0.025, "setpoints after the pilot took over"
     assert final_mode == takeback
     assert bridge["vehicle"]["offboard_requests_after_override"] == 0
 

@@ -24,6 +24,7 @@ from rasmc_offboard.lab.experiment import prepare, simulate
 from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
 from rasmc_offboard.onboard import exit_codes
 from rasmc_offboard.onboard.flight_log import FlightLogError, read_flight_log
+from rasmc_offboard.onboard.node import LOCKSTEP_MONITOR_HZ
 from sim_bridge.launcher import BridgeProcess
 
 CONFIG = "paper_tuned"
@@ -47,6 +48,16 @@ def test_paper_helix_over_mavlink_matches_the_offline_run(tmp_path: Path) -> Non
                                       "offboard_requests_after_override": 0}
     assert flown["link"]["lockstep"] and flown["link"]["nonfinite_setpoints_blocked"] == 0
     assert Path(flown["logs"]["tlog"]).stat().st_size > 0
+    # The landing is watched at the monitor rate (docs/lockstep.md), and no tick is lost in the switch.
+    lock = flown["bridge"]["lockstep"]
+    assert lock["timeouts"] == 0 and lock["stale_answers"] == 0 and lock["answered"] == lock["ticks"] - 1, lock
+    events = [e for e in read_flight_log(flown["logs"]["flight_log"]).events if e["event"] == "timing"]
+    assert [e["control_hz"] for e in events] == [200.0, LOCKSTEP_MONITOR_HZ], events
+    sim_s = flown["bridge"]["sim_time_s"]
+    landing_s = sim_s - float(flown["bridge"]["events"][-2].split()[0])  # from the LAND command to the end
+    assert landing_s > 10.0, flown["bridge"]["events"]
+    at_full_rate = sim_s * 200.0
+    assert lock["ticks"] < at_full_rate - landing_s * (200.0 - LOCKSTEP_MONITOR_HZ) * 0.9, (lock, sim_s, landing_s)
 
 
 def test_attitude_setpoints_fly_through_the_autopilots_inner_loop(tmp_path: Path) -> None:

@@ -26,8 +26,8 @@
 - ``bridge``: ``sim_bridge.bench.bridge_bench()`` (bridge cost per physics step, telemetry jitter,
   the reference client's lockstep speed).
 
-The SITL parts use instances ``instance_base`` .. ``instance_base + 6`` (default 80: the tests use
-1-39, and 40-79 would share their ports, see ``check_instance_base``). ``--skip`` takes any of
+The SITL parts use instances ``instance_base`` .. ``instance_base + 8`` (default 290, clear of the
+tests' instances; ``check_instance_base`` refuses a base whose ports are in use). ``--skip`` takes any of
 ``SECTIONS``. ``goals_table`` prints each figure beside its goal.
 """
 
@@ -37,6 +37,7 @@ import json
 import math
 import os
 import platform
+import socket
 import statistics
 import subprocess
 import sys
@@ -55,15 +56,15 @@ from rasmc_offboard.core.types import ControlInput, Reference, VehicleState
 SECTIONS = ("controller", "plant", "offline", "sitl", "latency", "backends", "campaign", "vectorised", "memory",
             "bridge")
 SITL_PROFILE = "paper_tuned"
-# Instance N binds 14580+N and sends to 14540+N, so N and N+40 share a port: 80.. stays clear of the
-# tests' 1-39 (and of 41-79, their partners).
-DEFAULT_INSTANCE_BASE = 80
+# Instance N binds 14580+N and 18570+N and sends to 14540+N, so N and N+40 share a port. 290..298
+# (and their partners 250..258, 330..338) are clear of every instance the tests use.
+DEFAULT_INSTANCE_BASE = 290
 # base: lockstep paper_helix, +1 lockstep F450, +2 latency, +3 memory, +4..+6 the bridge's own bench,
 # +7 and +8 the two backends
 INSTANCES_USED = 9
-TEST_INSTANCES = range(1, 80)  # the tests' 1-39 and the instances that share their ports
 MAX_INSTANCE = 400  # the bridge's --instance range
 API_PORT_BASE = 14540
+GCS_PORT_BASE = 18570
 
 # (figure, key path into the results, "<=" or ">=", goal, unit): the goals of issues 1 and 12.
 GOALS: tuple[tuple[str, tuple[str, ...], str, float, str], ...] = (
@@ -91,16 +92,22 @@ FIGURES: tuple[tuple[str, tuple[str, ...], str], ...] = (
 
 
 def check_instance_base(base: int) -> None:
-    """The bench's instances must exist and must not share a port with the tests' (N and N+40 share one)."""
+    """The bench's instances must exist, and their ports must be free now: a second bench, a test run or
+    a bridge on one of them would cross its flights with ours (N and N+40 share a port)."""
     from rasmc_offboard.core.config import InputError
 
     last = base + INSTANCES_USED - 1
     if base < 0 or last > MAX_INSTANCE:
         raise InputError(f"--instance-base {base}: expected 0..{MAX_INSTANCE - INSTANCES_USED + 1} "
                          f"(the bench uses instances N..N+{INSTANCES_USED - 1})")
-    if any(i in TEST_INSTANCES for i in range(base, last + 1)):
-        print(f"rasmc-offboard bench: warning: instances {base}..{last} share ports with the tests' 1-39 "
-              f"(and 41-79); do not run both at once", file=sys.stderr)
+    for instance in range(base, last + 1):
+        for port in (API_PORT_BASE + instance, API_PORT_BASE + 40 + instance, GCS_PORT_BASE + instance):
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+                try:
+                    probe.bind(("127.0.0.1", port))
+                except OSError:
+                    raise InputError(f"instance {instance}: UDP port 127.0.0.1:{port} is in use (another bench, "
+                                     f"a test run or a bridge?); choose another --instance-base") from None
 
 
 def _lookup(results: dict[str, Any], path: tuple[str, ...]) -> float | None:

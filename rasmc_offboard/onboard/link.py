@@ -338,6 +338,8 @@ class Inbox:
     async def get(self, timeout: float | None) -> Any | None:
         """The next message; None after ``timeout`` seconds without one. Raises LinkClosed once
         closed and every message received before is taken."""
+        if self._rx:  # the rest of a datagram already in: no timer to arm (a tick brings two or three)
+            return self._rx.popleft()
         try:
             async with asyncio.timeout(timeout):
                 while not self._rx:

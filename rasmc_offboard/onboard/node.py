@@ -79,6 +79,7 @@ from rasmc_offboard.onboard.telemetry import TelemetryFilter
 
 LOCKSTEP_COMMAND = 31010  # MAV_CMD_USER_1, see docs/lockstep.md
 LOCKSTEP_IDLE = 2.0  # its param1 for "tick answered, no setpoint" (docs/lockstep.md)
+LOCKSTEP_MONITOR_HZ = 25.0  # the tick rate once the node hands back and only watches the landing
 LOCKSTEP_TELEMETRY_TIMEOUT_S = 2.0
 HEARTBEAT_PERIOD_S = 1.0
 MAV_TYPE_ONBOARD_CONTROLLER = 18
@@ -139,6 +140,7 @@ class OffboardNode:
         self.streaming = False
         self.lockstep = False
         self.lockstep_asked = False  # the attach is out, its answer not yet in
+        self.lockstep_slowed = False  # re-attached at LOCKSTEP_MONITOR_HZ for the hand-back
         # The companion runs the attitude loop (all of it, or its outer part) in actuator and rates modes.
         self.control_hz = prof.loops.attitude_hz if opts.setpoint in ("actuator", "rates") else prof.loops.position_hz
         self.last_setpoint: Setpoint | None = None
@@ -247,6 +249,8 @@ class OffboardNode:
             self.supervisor.watchdog.feed(received)
         if not self.streaming:
             return
+        if self.lockstep and self.phase == Phase.HANDING_BACK and not self.lockstep_slowed:
+            self._slow_lockstep(msg.time_boot_ms)
         state = self.telemetry.state() if ok else None
         if state is not None and self.phase in (Phase.WAITING_HEALTHY, Phase.PROOF_OF_LIFE):
             self._preflight(msg.time_boot_ms, state)
@@ -272,6 +276,16 @@ class OffboardNode:
             self.stream_since_ms = None
             if self.lockstep or self.lockstep_asked:  # the bridge waits for an answer to every tick
                 self.client.send_command(LOCKSTEP_COMMAND, LOCKSTEP_IDLE, float(msg.time_boot_ms))
+
+    def _slow_lockstep(self, time_boot_ms: int) -> None:
+        """Watching the autopilot land needs no control-rate ticks: re-attach slower (docs/lockstep.md).
+
+        Sent before this tick's answer, so it takes effect from the next tick on; a DENIED answer
+        (a rate the bridge's physics step does not divide) leaves the control rate, which is harmless."""
+        self.lockstep_slowed = True
+        self.client.send_command(LOCKSTEP_COMMAND, 1.0, LOCKSTEP_MONITOR_HZ)
+        self.log.event("timing", self._scenario_time(), lockstep=True, control_hz=LOCKSTEP_MONITOR_HZ,
+                       why="handing back: the node only watches", time_boot_ms=time_boot_ms)
 
     def _preflight(self, time_boot_ms: int, state: VehicleState) -> None:
         """Healthy -> (auto: the mission's steps, see ``mission.py``), decided on ticks.
