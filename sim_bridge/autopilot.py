@@ -63,6 +63,10 @@ TIP_TIME_S = 0.3  # PX4 FD_FAIL_R_TTRI / FD_FAIL_P_TTRI
 LANDED_SPEED_MPS = 0.3
 TAKEOFF_DONE_M = 0.15  # within this of the takeoff altitude: takeoff complete
 MIN_THRUST = 0.12  # PX4 MPC_THR_MIN
+# ... but at most this share of the hover thrust: an airframe set up for an overpowered vehicle keeps its
+# minimum below hover, or it cannot descend (the paper profile's 100 N hovers at 0.118: at 0.12 its LAND
+# climbed for ever, 5 km in a lockstep test that waited out the node's 60 s landing timeout).
+MIN_THRUST_HOVER_SHARE = 0.5
 TILT_MAX_RAD = math.radians(45.0)  # PX4 MPC_TILTMAX_AIR
 RTL_ALT_ACCEPT_M = 0.3  # Return: altitude reached within this
 RTL_HOME_REACHED_M = 0.5  # Return: over home within this
@@ -218,8 +222,12 @@ class Autopilot:
         """What PX4's MPC believes: its mass is whatever MPC_THR_HOVER implies (it never knows kg)."""
         hover = self.params["MPC_THR_HOVER" if self.personality.is_px4 else "MOT_THST_HOVER"]
         mass = hover * self.full_thrust_n / self.gravity
-        return ThrustLimits(mass, TILT_MAX_RAD, MIN_THRUST * self.full_thrust_n, self.full_thrust_n,
+        return ThrustLimits(mass, TILT_MAX_RAD, self._min_thrust_n(), self.full_thrust_n,
                             self.profile.limits.vertical_accel_min_mps2)
+
+    def _min_thrust_n(self) -> float:
+        hover = self.params["MPC_THR_HOVER" if self.personality.is_px4 else "MOT_THST_HOVER"]
+        return min(MIN_THRUST, MIN_THRUST_HOVER_SHARE * hover) * self.full_thrust_n
 
     def param_changed(self, name: str) -> None:
         if name in ("MPC_THR_HOVER", "MOT_THST_HOVER"):
@@ -244,11 +252,24 @@ class Autopilot:
         if mode.behaviour in (Behaviour.POSITION, Behaviour.ALTITUDE, Behaviour.OFFBOARD, Behaviour.RETURN,
                               Behaviour.LAND, Behaviour.MANUAL):
             self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
+        if mode.name == "AUTO.LOITER" and self.personality.is_px4 and not self.on_ground:
+            self.hold_ref = self._px4_stop_point(st)
         if mode.behaviour == Behaviour.RETURN:
             self._start_return(st)
         self._clock_on_heartbeat = mode.name == self.personality.companion_mode
         self.mode_changed = True
         self._event(f"mode {mode.name} ({why})")
+
+    def _px4_stop_point(self, st: VehicleState) -> Reference:
+        """PX4's Hold loiters where a multicopter's braking ends, not where Hold was engaged
+        (``Navigator::preproject_stop_point``: ``v (v / (2 MPC_ACC_HOR) + 0.6 s)`` along the course, the
+        0.6 s being its acceleration delay ``0.6 MPC_JERK_AUTO`` over ``MPC_JERK_AUTO``; real SIH from
+        2.53 m/s travelled 2.91 m, ``docs/real-sitl.md``)."""
+        v = math.hypot(st.vx, st.vy)
+        if v < 1e-6:
+            return Reference(st.x, st.y, st.z, psi=st.psi)
+        distance = v * (v / (2.0 * self.params["MPC_ACC_HOR"]) + 0.6)
+        return Reference(st.x + distance * st.vx / v, st.y + distance * st.vy / v, st.z, psi=st.psi)
 
     def heartbeat_sent(self) -> None:
         """A HEARTBEAT went to the companion: the first that shows its mode starts the scenario."""
@@ -674,7 +695,7 @@ class Autopilot:
         accel = kp * err + self._climb_integral
         tilt = max(math.cos(st.phi) * math.cos(st.theta), 0.5)
         mass = self.position.limits.mass_kg
-        return clamp(mass * (self.gravity + accel) / tilt, MIN_THRUST * self.full_thrust_n, self.full_thrust_n)
+        return clamp(mass * (self.gravity + accel) / tilt, self._min_thrust_n(), self.full_thrust_n)
 
     def _mix_faults(self, u: ControlInput) -> ControlInput:
         if not self.motor_fault:

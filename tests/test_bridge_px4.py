@@ -221,3 +221,30 @@ def test_protocol_details(tmp_path: Path) -> None:
         assert counts.get("SYSTEM_TIME", 0) in (1, 2)
         assert c.command(mavlink.MAV_CMD_USER_1, 1, 333) == DENIED  # not a whole number of ms
         c.answer_hold(tick)
+
+
+def test_hold_at_speed_brakes_to_where_px4_projects_the_stop(tmp_path: Path) -> None:
+    """PX4's Hold loiters at the stop point ``Navigator::preproject_stop_point`` projects from the
+    velocity (``v (v / (2 MPC_ACC_HOR) + 0.6 s)``), not where Hold was engaged: it brakes ahead and does
+    not fly back. Real SIH from 2.53 m/s: 2.91 m (``docs/real-sitl.md``)."""
+    with lockstep_bridge(373, tmp_path) as (c, _):
+        tick = takeoff(c)
+        ahead = lambda t: c.answer_position(t, t.position_ned[0] + 2.6, 0.0, -2.5)  # noqa: E731 - about 2.5 m/s north
+        tick = enter_offboard(c, tick, ahead)
+        tick = fly(c, tick, 5.0, ahead)  # as on SIH: 5 s of stream, then Hold
+        tick = c.next_tick()
+        engaged, speed = tick.position_ned[:2], math.hypot(*tick.velocity_ned[:2])
+        assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 3) == ACCEPTED  # AUTO.LOITER
+        north = []
+        for _ in range(round(12 * RATE_HZ)):
+            c.answer_hold(tick)
+            tick = c.next_tick()
+            north.append(tick.position_ned[0] - engaged[0])
+        assert c.mode() == HOLD
+    projected = speed * (speed / (2.0 * 3.0) + 0.6)
+    travelled = north[-1]
+    print(f"Hold from {speed:.2f} m/s: projected {projected:.2f} m, travelled {travelled:.2f} m, "
+          f"max {max(north):.2f} m")
+    assert 0.9 * projected <= travelled <= 1.3 * projected, (speed, projected, travelled)
+    assert max(north) - travelled < 0.15 * projected, "it flew past the stop point and back"
+    assert math.hypot(*tick.velocity_ned[:2]) < 0.1

@@ -1,7 +1,7 @@
 """How `fly`, `sitl`, `report` and `check-config` end, as a script sees them: exit code and stderr.
 
 Every command is a real subprocess; the SITL ones fly the bridge on 127.0.0.1. Instances 200-204:
-the other suites share 1-39 (and N and N+40 share a port), the bench takes 80-86.
+the other suites share 1-39 (and N and N+40 share a port), the bench takes 290-298.
 """
 
 from __future__ import annotations

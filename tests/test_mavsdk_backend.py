@@ -3,12 +3,13 @@
 Against the bridge, in real time (MAVSDK cannot take part in lockstep): an ``--auto`` flight to the
 scenario's height and back, a pilot override, the refusals; and against a minimal autopilot made of
 pymavlink, MAVSDK's 20 Hz re-send of the last setpoint ended by the guard when the node goes silent
-in OFFBOARD. Instances 260-263 (no other test shares their ports).
+in OFFBOARD; a fault plan through MAVSDK's Failure plugin. Instances 260-265 (no other test shares their ports).
 """
 
 from __future__ import annotations
 
 import asyncio
+import json
 import subprocess
 import sys
 import threading
@@ -27,6 +28,7 @@ from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
 from rasmc_offboard.onboard import exit_codes
 from rasmc_offboard.onboard.flight_log import read_flight_log
 from rasmc_offboard.onboard.mavsdk_link import RESEND_GUARD_S, MavsdkLink, mav_result, mavsdk_url
+from sim_bridge.launcher import BridgeProcess
 
 SHORT_HOVER = """
 name: short_hover
@@ -167,7 +169,6 @@ def test_a_node_silent_in_offboard_is_not_hidden_by_mavsdks_resend() -> None:
 def test_a_cut_link_ends_the_flight_and_the_process_exits(tmp_path: Path) -> None:
     """The node's watchdog trips while MAVSDK still has the Hold request out; the process must then
     exit (3, failsafe), not hang on a MAVSDK call that can no longer be answered."""
-    from sim_bridge.launcher import BridgeProcess
     from tests_real_sitl.flight import LinkCutter
 
     scenario = tmp_path / "short_hover.yaml"
@@ -194,3 +195,39 @@ def test_a_cut_link_ends_the_flight_and_the_process_exits(tmp_path: Path) -> Non
         bridge.stop()
     events = [e["event"] for e in read_flight_log(str(next(tmp_path.glob("*.jsonl")))).events]
     assert "failsafe" in events and "summary" in events
+
+
+def test_a_fault_plan_goes_through_mavsdks_failure_plugin(tmp_path: Path) -> None:
+    """``--fault-plan`` with ``--backend mavsdk``: PX4's motor failure injected and cleared through
+    MAVSDK's Failure plugin (unit SYSTEM_MOTOR, type WRONG, motor 2), each answer logged; the bridge saw
+    one injection and no motor is left faulted. Instance 265 (and its partners 225, 305: no test's)."""
+    scenario = tmp_path / "hold.yaml"
+    scenario.write_text("name: hold\nplant: f450\nduration_s: 9.0\n"
+                        "trajectory: {kind: hover, center_m: [0.0, 0.0, 2.5]}\n"
+                        "initial: {position_m: [0.0, 0.0, 2.5]}\n")
+    plan = tmp_path / "plan.yaml"
+    plan.write_text("min_altitude_m: 1.5\nabort_error_m: 1.0\n"
+                    "events: [{t_s: 3.0, kind: motor_wrong, motor: 2, end_s: 3.4}]\n")
+    status = tmp_path / "status.json"
+    with BridgeProcess(["--plant", "f450", "--scenario", str(scenario), "--instance", "265", "--no-gcs",
+                        "--param", "SYS_FAILURE_EN=1", "--status-json", str(status)]):
+        node = subprocess.run(
+            [sys.executable, "-m", "rasmc_offboard.cli", "fly", "--connect", f"udpin://127.0.0.1:{14540 + 265}",
+             "--backend", "mavsdk", "--config", "f450", "--scenario", str(scenario), "--controller", "ftrasmc",
+             "--setpoint", "attitude", "--auto", "-q", "--log-dir", str(tmp_path / "logs"),
+             "--fault-plan", str(plan), "--allow-fault-injection"], capture_output=True, text=True, timeout=100)
+    assert node.returncode == exit_codes.DONE, node.stderr[-2000:]
+    (log_path,) = (tmp_path / "logs").glob("*.jsonl")
+    log = read_flight_log(log_path)
+    events = lambda name: [e for e in log.events if e["event"] == name]  # noqa: E731
+    (check,) = events("fault_plan_check")
+    assert check["allowed"] and check["sys_failure_en"] == 1.0  # read through MAVSDK's Param plugin
+    acks = [(a["command"], a["unit"], a["type"], a["instance"], a["result"]) for a in events("fault_ack")]
+    assert acks == [("InjectFailure", 101, 4, 2, "ACCEPTED"), ("ClearFailure", 101, 0, 2, "ACCEPTED")], acks
+    fired, ended = events("fault_plan")[:2]
+    assert (fired["what"], ended["what"]) == ("fired", "ended")
+    assert fired["t"] == pytest.approx(3.0, abs=0.1) and ended["t"] == pytest.approx(3.4, abs=0.1)
+    bridge = json.loads(status.read_text())
+    said = [e.split(" ", 1)[1] for e in bridge["events"] if "inject failure" in e]
+    assert said == ["inject failure motor 2 type 4", "inject failure motor 2 type 0"], said  # WRONG, then OK
+    assert bridge["vehicle"]["motor_faults"] == {}, bridge["vehicle"]

@@ -111,6 +111,10 @@ def test_the_node_announces_itself_as_an_onboard_controller(tmp_path: Path) -> N
             beats.append(msg)
     assert beats and all(b.type == 18 and b.autopilot == 8 for b in beats)  # ONBOARD_CONTROLLER, no autopilot
     assert len(beats) >= int(result["wall_s"]) - 3  # 1 Hz
+    # The paper profile's 100 N vehicle hovers at 0.118: a minimum thrust of PX4's 0.12 would keep its LAND
+    # climbing for ever (sim_bridge/autopilot.py MIN_THRUST_HOVER_SHARE).
+    final = result["vehicle_final"]
+    assert final["landed"] and not final["armed"], final
 
 
 def test_hover_estimate_does_not_learn_while_held_on_the_ground(tmp_path: Path) -> None:

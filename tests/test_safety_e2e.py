@@ -174,7 +174,9 @@ def test_telemetry_lost_during_the_auto_takeoff_ends_the_flight_at_once(node_fli
     seen = {"takeoff": False}
 
     def silence_after_takeoff(relay, msg):
-        if msg.get_type() == "HEARTBEAT" and modes.mode_name("px4", msg.base_mode, msg.custom_mode) == "AUTO.TAKEOFF":
+        # Climbing, not the HEARTBEAT's AUTO.TAKEOFF: PX4 shows a mode at its 1 Hz beat, and a 2 m takeoff
+        # can fall between two beats.
+        if msg.get_type() == "LOCAL_POSITION_NED" and msg.z < -0.3:
             seen["takeoff"] = True
         if seen["takeoff"] and msg.get_type() in ("ATTITUDE", "LOCAL_POSITION_NED"):
             return []
@@ -353,9 +355,10 @@ def test_a_lost_fault_injection_and_a_lost_clear_are_sent_again(node_flights, tm
     plan.write_text("min_altitude_m: 1.0\nabort_error_m: 5.0\n"
                     "events: [{t_s: 3.0, kind: motor_off, motor: 1, end_s: 3.1}]\n")
     # A motor off until the retried clear lands (0.6 s) is a hard knock: this test is about the retries, so
-    # the tracking guard is widened rather than the fault made milder.
+    # the tracking and oscillation guards are widened rather than the fault made milder (the roll swings
+    # about 2 rad peak to peak while it recovers, at the oscillation guard's limit).
     flight = node_flights.fly(113, hover(12.0), setup=enable_failure_injection, drop=lose_first,
-                              profile=profile("tracking_error_max_m: 5.0"),
+                              profile=profile("tracking_error_max_m: 5.0, oscillation_max_rad: 4.0"),
                               node_args=("--setpoint", "actuator", "--fault-plan", str(plan),
                                          "--allow-fault-injection"))
     assert flight.code == 0, flight.output[-2000:]

@@ -50,7 +50,8 @@ def test_paper_helix_over_mavlink_matches_the_offline_run(tmp_path: Path) -> Non
     assert Path(flown["logs"]["tlog"]).stat().st_size > 0
     # The landing is watched at the monitor rate (docs/lockstep.md), and no tick is lost in the switch.
     lock = flown["bridge"]["lockstep"]
-    assert lock["timeouts"] == 0 and lock["stale_answers"] == 0 and lock["answered"] == lock["ticks"] - 1, lock
+    # every tick answered, but perhaps the last: the node may detach before it comes
+    assert lock["timeouts"] == 0 and lock["stale_answers"] == 0 and lock["ticks"] - 1 <= lock["answered"], lock
     events = [e for e in read_flight_log(flown["logs"]["flight_log"]).events if e["event"] == "timing"]
     assert [e["control_hz"] for e in events] == [200.0, LOCKSTEP_MONITOR_HZ], events
     sim_s = flown["bridge"]["sim_time_s"]

@@ -9,6 +9,7 @@ change counts when the HEARTBEAT shows it.
 from __future__ import annotations
 
 import math
+import struct
 import threading
 import time
 from collections.abc import Callable
@@ -163,6 +164,11 @@ class Pilot:
 
     def set_param(self, name: str, value: float) -> None:
         self.conn.mav.param_set_send(1, 1, name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32)
+
+    def set_int_param(self, name: str, value: int) -> None:
+        """An INT32 parameter, sent bytewise in the float field as PX4 expects."""
+        raw = struct.unpack("<f", struct.pack("<i", value))[0]
+        self.conn.mav.param_set_send(1, 1, name.encode(), raw, mavlink.MAV_PARAM_TYPE_INT32)
 
     def arm(self, timeout_s: float = 90.0) -> None:
         """Arm, retrying until the HEARTBEAT shows it (ArduCopter's EKF needs about 40 s after boot)."""

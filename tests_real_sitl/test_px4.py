@@ -240,3 +240,29 @@ def test_auto_circle_through_each_backend(px4, tmp_path: Path, backend: str) -> 
         pilot.command(400, 0)
     finally:
         node.stop()
+
+
+def test_mavsdk_backend_fault_plan_through_the_failure_plugin(px4, tmp_path: Path) -> None:
+    """A fault plan through MAVSDK's Failure plugin on real PX4: SYS_FAILURE_EN read through the Param
+    plugin, motor 2 WRONG injected and cleared (on PX4 a wrong ESC report only, so nothing moves), both
+    ACCEPTED; the flight ends as planned."""
+    sitl, pilot = px4
+    pilot.wait("local position", lambda: pilot.position is not None, 60.0)
+    pilot.set_int_param("SYS_FAILURE_EN", 1)
+    time.sleep(10.0)  # ready to arm about 15 s after boot
+    plan = tmp_path / "plan.yaml"
+    plan.write_text("min_altitude_m: 1.5\nabort_error_m: 1.0\n"
+                    "events: [{t_s: 4.0, kind: motor_wrong, motor: 2, end_s: 5.0}]\n")
+    node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, "px4_mavsdk_fault_plan", "hover", 12.0),
+                "--auto", "--backend", "mavsdk", "--fault-plan", str(plan), "--allow-fault-injection",
+                controller=CONTROLLER)
+    try:
+        code = node.wait(12.0 + 120.0)
+        assert code == 0 and node.summary["outcome"]["reason"] == "done", node.summary
+        (check,) = node.events("fault_plan_check")
+        assert check["allowed"] and check["sys_failure_en"] == 1.0, check
+        acks = [(a["command"], a["unit"], a["type"], a["instance"], a["result"]) for a in node.events("fault_ack")]
+        assert acks == [("InjectFailure", 101, 4, 2, "ACCEPTED"), ("ClearFailure", 101, 0, 2, "ACCEPTED")], acks
+        assert [r["what"] for r in node.events("fault_plan")][:2] == ["fired", "ended"]
+    finally:
+        node.stop()

@@ -2,7 +2,8 @@
 
 For each controller, the bridge (a subprocess, lockstep) runs the paper's plant behind its
 PX4-like endpoint and the node flies ``paper_helix`` with ``--auto``: arm, OFFBOARD, the
-helix with the paper's disturbances and faults, land, disarm. Prints the metrics table and
+helix with the paper's disturbances and faults, land, disarm (a controller the node's failsafe
+stops is a result: its row stays, with a line saying when and why). Prints the metrics table and
 the link figures, writes the metrics JSON and overlaid figures under ``out/demo/``. Then, for
 the record, flies the paper's own printed gains offline, without and with the torque limit (README "Results").
 """
@@ -18,6 +19,7 @@ from rasmc_offboard.lab.experiment import metrics_table, prepare, simulate
 from rasmc_offboard.lab.figures import write_figures
 from rasmc_offboard.lab.report import build_report
 from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
+from rasmc_offboard.onboard import exit_codes
 
 OUT = Path("out/demo")
 PROFILE = "paper_tuned"
@@ -25,13 +27,18 @@ COMMAND = "make demo"
 
 
 def main() -> int:
-    runs, records = [], []
+    runs, records, stopped = [], [], []
     for name in CONTROLLERS:
         print(f"flying paper_helix over MAVLink: {name} (bridge in lockstep, node --auto) ...", flush=True)
         result, code = run_sitl(SitlOptions(scenario="paper_helix", controller=name, plant="paper", config=PROFILE,
                                              setpoint="actuator", out_dir=OUT / name))
-        if code != 0:
-            print(f"{name}: the flight failed: {result['outcome']}", file=sys.stderr)
+        outcome = result["outcome"]
+        if code == exit_codes.FAILSAFE:  # a controller the node's guards stopped: a result, shown as one
+            at = "" if outcome["t_s"] is None else f" at t = {outcome['t_s']:.2f} s"
+            stopped.append(f"{name}: the node's failsafe ended its flight{at} ({outcome['detail']}); "
+                           "its phases are measured up to there")
+        elif code != exit_codes.DONE:
+            print(f"{name}: the flight failed: {outcome}", file=sys.stderr)
             return 1
         link, final = result["link"], result["vehicle_final"]
         print(f"  {link['telemetry_received']} telemetry in, {link['setpoints_sent']} setpoints out, latency p99 "
@@ -41,6 +48,8 @@ def main() -> int:
         records.append(build_report(result["logs"]["flight_log"])[1])
     print(f"\n## paper_helix over MAVLink (paper plant, profile {PROFILE}, full dual loop on the companion)\n")
     print(metrics_table(runs))
+    for line in stopped:
+        print(f"\n{line}")
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "sitl.json").write_text(json.dumps({"runs": runs}, indent=2, default=str) + "\n")
     for path in write_figures(records, OUT, COMMAND):

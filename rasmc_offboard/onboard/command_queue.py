@@ -79,26 +79,32 @@ class CommandQueue:
 
 async def set_mode_confirmed(client: AutopilotClient, name: str, timeout_s: float = 3.0,
                              retry_s: float = CMD_TIMEOUT_S, *, yield_to_others: bool = False) -> bool:
-    """Ask for ``name`` (again every ``retry_s``) until the HEARTBEAT shows it; False on timeout.
+    """Ask for ``name`` (again every ``retry_s``) until a HEARTBEAT received after the request shows it;
+    False on timeout.
 
-    ``yield_to_others``: stop asking as soon as the vehicle shows a mode that is neither the one it
-    was in nor ``name`` (the pilot, or the autopilot's own failsafe, chose another): the hand-back
-    must never fight whoever took the vehicle.
+    Asked at least once, and only a later HEARTBEAT counts: PX4 sends one a second, so the last one may
+    be up to a second old, and a vehicle it shows in Hold may have gone into AUTO.TAKEOFF since (the
+    node once took that stale Hold for its hand-back and never asked). ``yield_to_others``: stop asking
+    as soon as the vehicle shows a mode that is neither the one it was in nor ``name`` (the pilot, or
+    the autopilot's own failsafe, chose another): the hand-back must never fight whoever took the vehicle.
     """
     loop = asyncio.get_running_loop()
     deadline = loop.time() + timeout_s
-    start = client.status.mode
+    status = client.status
+    start, asked_at = status.mode, status.heartbeats
 
     def settled() -> bool:
-        mode = client.status.mode
-        return mode == name or (yield_to_others and mode != start)
+        if status.heartbeats == asked_at:
+            return False
+        return status.mode == name or (yield_to_others and status.mode != start)
 
-    while not settled() and loop.time() < deadline:
+    while True:
         client.set_mode(name)
         until = min(deadline, loop.time() + retry_s)
         while not settled() and loop.time() < until:
             await asyncio.sleep(0.01)
-    return client.status.mode == name
+        if settled() or loop.time() >= deadline:
+            return settled() and status.mode == name
 
 
 async def disarm(client: AutopilotClient, timeout_s: float = DISARM_TIMEOUT_S) -> bool:

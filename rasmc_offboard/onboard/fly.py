@@ -45,7 +45,7 @@ def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
     period = 1.0 / node.control_hz
     jitter = percentiles_ms(_jitter(stats.tick_wall_s, period))
     return {
-        "outcome": {"reason": node.outcome.reason, "detail": node.outcome.detail},
+        "outcome": {"reason": node.outcome.reason, "detail": node.outcome.detail, "t_s": node.outcome.t_s},
         "link": {
             "telemetry_received": stats.telemetry_received, "setpoints_sent": stats.setpoints_sent,
             "rejected_frames": node.link.stats.rejected_frames, "foreign_dropped": node.link.stats.foreign_dropped,
