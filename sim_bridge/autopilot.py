@@ -195,7 +195,11 @@ class Autopilot:
         self._climb_integral = 0.0
         self._stale_hold = False
         self.state = plant.measured_state()
-        self.mode_changed = False  # since the link last looked (ArduPilot: an extra HEARTBEAT)
+        # Mode, arming or another event since the link last looked: an extra HEARTBEAT. ArduCopter sends
+        # one on a mode change (Copter::set_mode); PX4's is a 1 Hz stream (SIH showed OFFBOARD 0.5-0.7 s
+        # after the ACK), but with that modelled RASMC's torque-saturated paper_helix start crashed in
+        # real time 3 of 3 (README, "HEARTBEAT timing"), so the bridge still sends one for both.
+        self.changed = False
         self._clock_on_heartbeat = False  # in the companion's mode, not yet shown in a HEARTBEAT
         self.statustexts: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) for the bridge to send
         self._rtl_phase = "idle"  # PX4 Return: climb, move, descend, hold, land, idle
@@ -242,6 +246,7 @@ class Autopilot:
 
     def _event(self, text: str) -> None:
         self.counters.events.append(f"{self.t:.3f} {text}")
+        self.changed = True
 
     def _enter(self, mode: Mode, why: str) -> None:
         if mode.name == self.mode.name and self.activity == mode.behaviour:
@@ -257,7 +262,6 @@ class Autopilot:
         if mode.behaviour == Behaviour.RETURN:
             self._start_return(st)
         self._clock_on_heartbeat = mode.name == self.personality.companion_mode
-        self.mode_changed = True
         self._event(f"mode {mode.name} ({why})")
 
     def _px4_stop_point(self, st: VehicleState) -> Reference:

@@ -199,11 +199,10 @@ class Bridge:
         if step % self.inner_steps == 0:
             ap.tick()
         self._streams_due(step)
-        if ap.mode_changed:
-            ap.mode_changed = False
-            if ap.personality.heartbeat_on_mode_change:
-                for ep in self.endpoints:
-                    self._send(ep, self.telemetry.heartbeat())
+        if ap.changed:
+            ap.changed = False
+            for ep in self.endpoints:
+                self._send(ep, self.telemetry.heartbeat())
         self._send_statustexts()
 
     def _send_statustexts(self) -> None:

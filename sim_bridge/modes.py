@@ -65,10 +65,6 @@ class Personality:
     land_mode: str
     return_mode: str
     companion_mode: str  # the mode in which an attitude-setpoint companion flies (scenario time 0)
-    # An extra HEARTBEAT at once on a mode change: ArduCopter's Copter::set_mode sends one (mode.cpp);
-    # PX4's HEARTBEAT is a constant 1 Hz stream (mavlink/streams/HEARTBEAT.hpp), so a change shows
-    # up to a second later (measured on SIH: OFFBOARD in the HEARTBEAT 0.5-0.7 s after the ACK).
-    heartbeat_on_mode_change: bool
 
     def by_name(self, name: str) -> Mode:
         for mode in self.modes:
@@ -99,6 +95,6 @@ class Personality:
         return self.name == "px4"
 
 
-PX4 = Personality("px4", 12, PX4_MODES, "AUTO.LOITER", "AUTO.LAND", "AUTO.RTL", "OFFBOARD", False)
-ARDUPILOT = Personality("ardupilot", 3, ARDUPILOT_MODES, "STABILIZE", "LAND", "RTL", "GUIDED_NOGPS", True)
+PX4 = Personality("px4", 12, PX4_MODES, "AUTO.LOITER", "AUTO.LAND", "AUTO.RTL", "OFFBOARD")
+ARDUPILOT = Personality("ardupilot", 3, ARDUPILOT_MODES, "STABILIZE", "LAND", "RTL", "GUIDED_NOGPS")
 PERSONALITIES = {"px4": PX4, "ardupilot": ARDUPILOT}

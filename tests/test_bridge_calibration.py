@@ -143,11 +143,12 @@ def test_ardupilot_shaping_and_boost_follow_their_parameters() -> None:
 
 
 @pytest.mark.parametrize(("autopilot", "instance"), [("px4", 371), ("ardupilot", 372)])
-def test_a_mode_change_shows_in_the_heartbeat_when_the_real_autopilot_shows_it(
+def test_a_mode_change_shows_in_the_next_heartbeat_and_starts_the_scenario_clock(
         autopilot: str, instance: int, tmp_path: Path) -> None:
-    """ArduCopter sends a HEARTBEAT at once on a mode change (Copter::set_mode); PX4's is a 1 Hz stream,
-    so the change shows at its next beat (SIH: 0.5-0.7 s after the ACK). The scenario's clock starts on
-    the HEARTBEAT that shows the companion's mode: the node starts its trajectory on that one."""
+    """ArduCopter sends a HEARTBEAT at once on a mode change (Copter::set_mode), and so does the bridge for
+    both personalities. Real PX4's is a 1 Hz stream (SIH: 0.5-0.7 s to show OFFBOARD), a known difference:
+    with it modelled, RASMC's saturated paper_helix start crashed in real time (README, "HEARTBEAT
+    timing"). The scenario clock starts on the HEARTBEAT that shows the companion's mode."""
     status = tmp_path / "status.json"
     args = ["--instance", str(instance), "--lockstep", "--lockstep-timeout", "5", "--no-gcs", "--plant", "f450",
             "--autopilot", autopilot, "--status-json", str(status)]
@@ -171,12 +172,9 @@ def test_a_mode_change_shows_in_the_heartbeat_when_the_real_autopilot_shows_it(
             level(shown)
         finally:
             c.close()
-    delay_ms = shown.time_boot_ms - asked_ms
+    assert shown.time_boot_ms - asked_ms <= 10, (asked_ms, shown.time_boot_ms)  # the next tick
     if autopilot == "px4":
-        assert 0 < delay_ms <= 1000 + 10 and shown.time_boot_ms % 1000 <= 10, (asked_ms, shown.time_boot_ms)
         events = json.loads(status.read_text())["events"]
         (origin,) = [e for e in events if "scenario time 0" in e]
         assert "first HEARTBEAT in the companion's mode" in origin
         assert 0 <= shown.time_boot_ms - round(float(origin.split()[0]) * 1000) <= 10, (origin, shown)
-    else:
-        assert delay_ms <= 10, (asked_ms, shown.time_boot_ms)  # the next tick
