@@ -64,7 +64,6 @@ DEFAULT_INSTANCE_BASE = 290
 INSTANCES_USED = 9
 MAX_INSTANCE = 400  # the bridge's --instance range
 API_PORT_BASE = 14540
-GCS_PORT_BASE = 18570
 
 # (figure, key path into the results, "<=" or ">=", goal, unit): the goals of issues 1 and 12.
 GOALS: tuple[tuple[str, tuple[str, ...], str, float, str], ...] = (
@@ -100,8 +99,10 @@ def check_instance_base(base: int) -> None:
     if base < 0 or last > MAX_INSTANCE:
         raise InputError(f"--instance-base {base}: expected 0..{MAX_INSTANCE - INSTANCES_USED + 1} "
                          f"(the bench uses instances N..N+{INSTANCES_USED - 1})")
+    from sim_bridge.bridge import api_ports, gcs_ports
+
     for instance in range(base, last + 1):
-        for port in (API_PORT_BASE + instance, API_PORT_BASE + 40 + instance, GCS_PORT_BASE + instance):
+        for port in (*api_ports(instance), gcs_ports(instance)[0]):
             with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
                 try:
                     probe.bind(("127.0.0.1", port))

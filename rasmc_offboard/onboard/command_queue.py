@@ -103,8 +103,9 @@ async def set_mode_confirmed(client: AutopilotClient, name: str, timeout_s: floa
         until = min(deadline, loop.time() + retry_s)
         while not settled() and loop.time() < until:
             await asyncio.sleep(0.01)
-        if settled() or loop.time() >= deadline:
-            return settled() and status.mode == name
+        done = settled()
+        if done or loop.time() >= deadline:
+            return done and status.mode == name
 
 
 async def disarm(client: AutopilotClient, timeout_s: float = DISARM_TIMEOUT_S) -> bool:
