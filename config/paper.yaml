@@ -63,7 +63,8 @@ controllers:
       c: [3.5, 3.5, 3.5]
       h: [3.5, 3.5, 3.5]
       b: [0.5, 0.5, 0.5]
-      observer_bandwidth_rad_s: [40.0, 40.0, 40.0]
+      observer_bandwidth_rad_s: [40.0, 40.0, 40.0]   # the ceiling: the noise sets it (budget below)
+      observer_noise_budget_mps2: 0.03
       gamma: [0.02, 0.02, 0.02]
       drag_leak: 0.2
       drag_max_per_s: [0.1, 0.1, 0.1]   # 6x the paper's drag per unit mass (0.017 /s)

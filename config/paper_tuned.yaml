@@ -40,13 +40,18 @@ controllers:
     # - surface_authority in {0, 0.3, 0.5} per loop, by 20-draw campaigns (seed 0, paper_helix): with the
     #   paper's linear surface everywhere 18 of 20 draws crash in the start transient (the torque-limited
     #   attitude cannot brake from the sliding motion e' = -c e); 0.5 on both loops, 0 of 20, and paper_helix
-    #   still beats every baseline. What still fails those draws is the observers' bandwidth against their
-    #   sensor noise: see paper_tuned_noisy.yaml.
+    #   still beats every baseline. What still failed those draws was the position observer against the
+    #   sensor noise (40 rad/s loses 8 of 10 draws to 0.5 mm of position noise; a fixed 10 rad/s,
+    #   paper_tuned_noisy.yaml, cannot follow the 1.5 Hz disturbance):
+    # - observer_noise_budget_mps2: the position observer is as fast as the measured noise allows, 40 rad/s
+    #   at most (docs/ft-rasmc.md Sec. 3). Budget in {0.015, 0.03, 0.06} m/s^2 by 40-draw campaigns (seed 0,
+    #   paper_helix, this profile): success 35, 34, 34 of 40; 0.03 picked (10 rad/s at 1.5 mm of noise).
     position:
       c: [3.5, 3.5, 3.5]
       h: [3.5, 3.5, 3.5]
       b: [0.5, 0.5, 0.5]
-      observer_bandwidth_rad_s: [40.0, 40.0, 40.0]
+      observer_bandwidth_rad_s: [40.0, 40.0, 40.0]   # the ceiling: what the noise-free helix gets
+      observer_noise_budget_mps2: 0.03
       gamma: [0.02, 0.02, 0.02]
       drag_leak: 0.2
       drag_max_per_s: [0.1, 0.1, 0.1]   # 6x the paper's drag per unit mass (0.017 /s)

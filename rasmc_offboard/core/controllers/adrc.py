@@ -81,6 +81,12 @@ class Eso:
         self.ready = False
         self.z1 = self.z2 = self.z3 = self.u = 0.0
 
+    def set_bandwidth(self, bandwidth: float) -> None:
+        """Move all three poles to ``-bandwidth``; the states carry on (``noise_schedule.py``)."""
+        if bandwidth != self.bandwidth:
+            self.bandwidth = bandwidth
+            self._gains(self._dt)
+
     def update(self, y: float, rate: float, dt: float) -> None:
         """Predict over ``dt`` and correct with ``y``; the first call starts at ``(y, rate, 0)``."""
         if not self.ready:

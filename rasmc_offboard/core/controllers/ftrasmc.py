@@ -39,6 +39,7 @@ from rasmc_offboard.core.controllers.base import (
     thrust_vector_to_attitude,
     wrap_pi,
 )
+from rasmc_offboard.core.controllers.noise_schedule import NoiseScheduledBandwidth, PositionNoise
 from rasmc_offboard.core.controllers.pid import specific_thrust
 from rasmc_offboard.core.types import AttitudeTarget, BodyTorques, Reference, VehicleState
 
@@ -55,7 +56,12 @@ class FtRasmcPositionGains:
     c: Vec3 = field(default=(3.5, 3.5, 3.5), metadata=POSITIVE)  # surface s = e' + c e, 1/s
     h: Vec3 = field(default=(3.5, 3.5, 3.5), metadata=NONNEG)  # reaching gain, 1/s
     b: Vec3 = field(default=(0.5, 0.5, 0.5), metadata=POSITIVE)  # boundary layer of tanh(s/b), m/s
-    observer_bandwidth_rad_s: Vec3 = field(default=(40.0, 40.0, 40.0), metadata=POSITIVE)
+    observer_bandwidth_rad_s: Vec3 = field(default=(40.0, 40.0, 40.0), metadata=POSITIVE)  # the ceiling if scheduled
+    # > 0: the observer is as fast as the measured position noise allows (noise_schedule.py), keeping the
+    # noise of its disturbance estimate within this many m/s^2, between the floor and the bandwidth above
+    observer_noise_budget_mps2: float = field(default=0.0, metadata=NONNEG)
+    observer_bandwidth_min_rad_s: float = field(default=2.0, metadata=POSITIVE)
+    noise_time_constant_s: float = field(default=2.0, metadata=POSITIVE)  # of the noise estimate
     gamma: Vec3 = field(default=(0.02, 0.02, 0.02), metadata=NONNEG)  # drag/mass adaptation, 1/m^2
     drag_leak: float = field(default=0.2, metadata=NONNEG)  # (m/s)^2: leakage towards the nominal drag
     drag_max_per_s: Vec3 = field(default=(0.1, 0.1, 0.1), metadata=NONNEG)  # projection on drag / mass
@@ -166,6 +172,11 @@ class FtRasmcPosition:
         for axis, authority in zip(self.axes, (horizontal, horizontal, vertical), strict=True):
             axis.accel_max = g.surface_authority * max(0.0, authority)
         self.clock = LoopClock(rate_hz)
+        self.noise = [PositionNoise(g.noise_time_constant_s, dt) for _ in range(3)]
+        self.schedules = ([NoiseScheduledBandwidth(g.observer_noise_budget_mps2, g.observer_bandwidth_min_rad_s,
+                                                   g.observer_bandwidth_rad_s[i], dt) for i in range(3)]
+                          if g.observer_noise_budget_mps2 > 0.0 else None)
+        self.noise_m: list[float | None] = [None, None, None]
         self.saturated = (False, False, False)
         self.thrust_n = mass_kg * gravity
         self.lag_max = gains.lag_lumped_max_rad
@@ -181,12 +192,15 @@ class FtRasmcPosition:
         self._command = AttitudeTarget(self.thrust_n, 0.0, 0.0, 0.0)
         self._last_thrust_vector = None
         self._linear_s = 0.0
-        for axis in self.axes:
+        self.noise_m = [None, None, None]
+        for axis, noise in zip(self.axes, self.noise, strict=True):
             axis.reset()
+            noise.reset()
 
     def update(self, t: float, st: VehicleState, ref: Reference) -> AttitudeTarget:
         dt = self.clock.step(t)
         ax, ay, az = self.axes
+        self._schedule_observers(t, st)
         self._observe_thrust(st)
         ax.observer.update(st.x, st.vx, dt)
         ay.observer.update(st.y, st.vy, dt)
@@ -206,6 +220,13 @@ class FtRasmcPosition:
         for axis, s, rate, frozen in zip(self.axes, (sx, sy, sz), (st.vx, st.vy, st.vz), self.saturated, strict=True):
             axis.adapt(s, rate, dt, frozen)
         return target
+
+    def _schedule_observers(self, t: float, st: VehicleState) -> None:
+        """Measure each axis's position noise; if scheduled, set its observer's bandwidth from it."""
+        for i, (noise, y, v) in enumerate(zip(self.noise, (st.x, st.y, st.z), (st.vx, st.vy, st.vz), strict=True)):
+            self.noise_m[i] = noise.update(t, y, v)
+            if self.schedules is not None:
+                self.axes[i].observer.set_bandwidth(self.schedules[i].bandwidth(self.noise_m[i]))
 
     def _observe_thrust(self, st: VehicleState) -> None:
         """Hold for the observers the specific thrust the vehicle gets: the thrust command along the
@@ -240,6 +261,8 @@ class FtRasmcPosition:
         out = {f"k{n}": a.kappa_hat * self.mass for n, a in zip(self.AXES, self.axes)}
         out.update({f"sigma_{n}": a.sigma_hat for n, a in zip(self.AXES, self.axes)})
         out.update({f"dist_{n}": a.observer.z3 for n, a in zip(self.AXES, self.axes)})
+        out.update({f"observer_bw_{n}": a.observer.bandwidth for n, a in zip(self.AXES, self.axes)})
+        out.update({f"pos_noise_{n}_m": noise or 0.0 for n, noise in zip(self.AXES, self.noise_m)})  # 0: not yet
         return out
 
 
