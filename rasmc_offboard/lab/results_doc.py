@@ -3,7 +3,8 @@
 One command (``python -m rasmc_offboard.lab.results_doc``) flies everything the document states, through
 the same functions the named commands call: ``compare`` (``experiment.prepare``/``simulate``) on every
 shipped scenario that can be flown offline, ``sitl`` (``run_sitl``, instances 83-84) on the two that
-need the node and the bridge, the disturbance-rejection sweep defined here, ``campaign``
+need the node and the bridge and (instances 85-86, two at a time) on the benchmark scenarios in every setpoint
+mode, the disturbance-rejection sweep defined here, ``campaign``
 (``campaign_cli.campaign_command``) and ``bench`` (``run_benchmarks``). Offline runs, campaigns and
 lockstep SITL are deterministic (fixed seeds); realtime SITL and timings vary within their noise.
 ``--quick`` (small campaigns, quick bench) is for checking this generator, never for the committed doc.
@@ -18,6 +19,7 @@ import platform
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,6 +46,10 @@ from rasmc_offboard.lab.offline import run_offline
 COMMAND = "make results"
 PROFILE_FOR = {"paper": "paper_tuned", "f450": "f450", "rotorpy": "rotorpy_hummingbird"}
 TELEMETRY_INSTANCE, OVERRIDE_INSTANCE = 83, 84  # clear of the tests' ports (bench.py)
+BRIDGE_INSTANCES = (85, 86)  # the bridge section's two parallel flights, also clear of them
+BRIDGE_SCENARIOS = (("paper_helix", "paper", "paper_tuned"), ("motor_loss_30", "f450", "f450"),
+                    ("wind_gust", "f450", "f450"), ("prototype_circle", "f450", "f450"))  # the issue's benchmarks
+BRIDGE_SETPOINTS = ("actuator", "attitude", "rates")
 SWEEP_HZ = (0.2, 0.35, 0.6, 1.0, 1.5, 2.5, 4.0, 6.0, 10.0)
 BASELINES = ("adrc", "lqr", "pid")
 SWEEP_ACCEL = 1.0  # m/s^2 on x: the paper's d_i amplitude
@@ -146,6 +152,38 @@ def sitl_runs(scenario: str, realtime: bool, instance: int) -> list[dict[str, An
     return runs
 
 
+def _bridge_flight(job: tuple[str, str, str, str, str, int]) -> dict[str, Any]:
+    """One lockstep flight over the bridge (PX4 personality); a process-pool task."""
+    from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
+
+    scenario, plant, config, setpoint, controller, instance = job
+    with tempfile.TemporaryDirectory() as tmp:
+        result, code = run_sitl(SitlOptions(scenario=scenario, controller=controller, plant=plant, config=config,
+                                            instance=instance, setpoint=setpoint, out_dir=Path(tmp)))
+    return {**result, "setpoint": setpoint, "exit_code": code}
+
+
+def bridge_runs() -> dict[tuple[str, str], list[dict[str, Any]]]:
+    """Every benchmark scenario in every setpoint mode, every controller, two flights at a time."""
+    jobs = [(scenario, plant, config, setpoint, name)
+            for scenario, plant, config in BRIDGE_SCENARIOS for setpoint in BRIDGE_SETPOINTS for name in CONTROLLERS]
+    out: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    with ProcessPoolExecutor(len(BRIDGE_INSTANCES)) as pool:
+        pending = []
+        for k, job in enumerate(jobs):
+            pending.append((job, pool.submit(_bridge_flight, (*job, BRIDGE_INSTANCES[k % len(BRIDGE_INSTANCES)]))))
+            if len(pending) == len(BRIDGE_INSTANCES) or k == len(jobs) - 1:  # an instance is reused only when free
+                for (scenario, _, _, setpoint, _), future in pending:
+                    out.setdefault((scenario, setpoint), []).append(future.result())
+                pending = []
+    return out
+
+
+def bridge_command(scenario: str, plant: str, config: str, setpoint: str) -> str:
+    return (f"rasmc-offboard sitl --scenario {scenario} --plant {plant} --config {config} --setpoint {setpoint} "
+            "--controller NAME")
+
+
 def sitl_command(scenario: str, realtime: bool, instance: int) -> str:
     return (f"rasmc-offboard sitl --scenario {scenario} --controller NAME --config paper_tuned "
             f"{'--realtime ' if realtime else ''}--instance {instance}")
@@ -188,6 +226,7 @@ class Measured:
     setups: dict[tuple[str, str, str], Setup]
     sweeps: dict[str, dict[str, dict[str, Any]]]
     sitl: dict[str, list[dict[str, Any]]]
+    bridge: dict[tuple[str, str], list[dict[str, Any]]]  # (scenario, setpoint mode) -> one run per controller
     campaigns: list[tuple[str, dict[str, Any], str]]
     rotorpy: results_rotorpy.RotorpyResults
     bench: dict[str, Any]
@@ -243,11 +282,8 @@ def claims_section(m: Measured) -> list[str]:
         return f"{setup.scenario}: lower RMS than both in {len(wins)} of {len(ours)} phases", len(wins) == len(ours)
 
     def ft_better(setup: Setup) -> Cell:
-        ours = setup.run("ftrasmc")["phases"]
-        wins = [p for p in ours if all(ours[p][k] < min(setup.run(c)["phases"][p][k] for c in BASELINES)
-                                       for k in ("pos_err_max_m", "pos_err_rms_m"))]
-        return (f"{setup.scenario}: lower max and RMS than every baseline in {len(wins)} of {len(ours)} phases",
-                len(wins) == len(ours))
+        wins, _, phases = ft_phase_wins(setup.runs)
+        return f"{setup.scenario}: {ft_verdict(setup.runs)}", wins == phases
 
     def per_column(label: str, cell: Callable[[Setup], Cell], extras: Sequence[Setup] = ()) -> None:
         rows.append((label, [cell(x) for x in helix], [cell(x) for x in extras]))
@@ -334,6 +370,54 @@ def comparison_section(m: Measured) -> list[str]:
                          f"{'armed' if v['armed'] else 'disarmed'}, {'landed' if v['landed'] else 'airborne'}, "
                          f"{'crashed' if v['crashed'] else 'not crashed'} |")
         lines.append("")
+    return lines
+
+
+TIE_M = 0.001  # position errors closer than this are the same (e.g. a start offset every controller inherits)
+
+
+def ft_phase_wins(runs: Sequence[dict[str, Any]]) -> tuple[int, int, int]:
+    """Over FT-RASMC's phases: in how many its position max and RMS are both below every baseline's (a
+    missing or non-finite value, a crash, loses), in how many of the rest every value it does not beat is
+    within ``TIE_M`` of the best baseline's, and how many phases there are."""
+    def value(run: dict[str, Any], phase: str, key: str) -> float:
+        v = run["phases"].get(phase, {}).get(key)
+        return v if v is not None and math.isfinite(v) else math.inf
+
+    ft = next(r for r in runs if r["controller"] == "ftrasmc")
+    base = [r for r in runs if r["controller"] in BASELINES]
+    wins = ties = 0
+    for p in ft["phases"]:
+        margins = [value(ft, p, k) - min(value(r, p, k) for r in base) for k in ("pos_err_max_m", "pos_err_rms_m")]
+        if all(m < 0.0 for m in margins):
+            wins += 1
+        elif all(m < TIE_M for m in margins):
+            ties += 1
+    return wins, ties, len(ft["phases"])
+
+
+def ft_verdict(runs: Sequence[dict[str, Any]]) -> str:
+    """What ``ft_phase_wins`` found, as the predicate of a sentence about FT-RASMC."""
+    wins, ties, phases = ft_phase_wins(runs)
+    tied = f" (and within {TIE_M * 1000:.0f} mm of the best in {ties} more)" if ties else ""
+    return f"lower max and RMS than every baseline in {wins} of {phases} phases{tied}"
+
+
+def bridge_section(m: Measured) -> list[str]:
+    lines = ["## Over the bridge, per setpoint mode", "",
+             "The benchmark scenarios flown by the node against the built-in bridge (PX4 personality, lockstep, "
+             "MAVLink on loopback): `actuator` sends torque and thrust (the bridge then announces PX4 1.13, the last "
+             "to act on them), `attitude` and `rates` leave the attitude loop to the bridge's model of PX4's (lag "
+             "and delay identified on real PX4 SIH, docs/real-sitl.md), so there only the position loops differ "
+             "and each is fitted to that inner loop (README, Results). Each table is the command above it, once "
+             "per controller.", ""]
+    for (scenario, setpoint), runs in m.bridge.items():
+        plant, config = next((p, c) for s, p, c in BRIDGE_SCENARIOS if s == scenario)
+        outcomes = ", ".join(f"{r['controller']} {r['outcome']['reason']} ({r['outcome']['detail']})" for r in runs
+                             if r["outcome"]["reason"] != "done")
+        lines += [f"### {scenario}, {setpoint} setpoints", "", f"`{bridge_command(scenario, plant, config, setpoint)}`",
+                  "", metrics_table(runs), "",
+                  f"FT-RASMC {ft_verdict(runs)}." + (f" Not completed: {outcomes}." if outcomes else ""), ""]
     return lines
 
 
@@ -461,6 +545,8 @@ def measure(quick: bool, figures: Path) -> Measured:
                                          ("pilot_override", False, OVERRIDE_INSTANCE)):
         log(f"results: sitl {scenario}")
         sitl[scenario] = sitl_runs(scenario, realtime, instance)
+    log("results: every benchmark scenario over the bridge, per setpoint mode")
+    bridge = bridge_runs()
     campaigns = []
     figures.mkdir(parents=True, exist_ok=True)
     for scenario, plant, config, runs in CAMPAIGNS:
@@ -476,7 +562,7 @@ def measure(quick: bool, figures: Path) -> Measured:
                           f"{figures.name}/{path.name}"))
     rotorpy = results_rotorpy.measure(quick, log)
     log("results: bench")
-    return Measured(setups, sweeps, sitl, campaigns, rotorpy, run_benchmarks(quick=quick, log=log))
+    return Measured(setups, sweeps, sitl, bridge, campaigns, rotorpy, run_benchmarks(quick=quick, log=log))
 
 
 def render(m: Measured, quick: bool) -> str:
@@ -489,7 +575,7 @@ def render(m: Measured, quick: bool) -> str:
     if quick:
         lines += ["**QUICK RUN (`--quick`): small campaigns and a quick bench, for checking the generator. These are "
                   "not the numbers to commit.**", ""]
-    lines += (claims_section(m) + comparison_section(m) + sweep_section(m) + campaign_section(m)
+    lines += (claims_section(m) + comparison_section(m) + bridge_section(m) + sweep_section(m) + campaign_section(m)
               + results_rotorpy.section(m.rotorpy) + speed_section(m))
     return "\n".join(lines).rstrip() + "\n"
 
