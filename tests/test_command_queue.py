@@ -280,3 +280,32 @@ def test_a_land_that_times_out_in_the_air_is_logged_as_such_and_never_disarmed(t
     assert asyncio.run(run()) == 0
     events = [e["event"] for e in read_flight_log(path).events]
     assert "landing_timed_out" in events and "landed" not in events and "disarmed" not in events
+
+
+def test_the_wait_for_a_touchdown_runs_out_on_the_vehicles_clock_too(tmp_path) -> None:
+    """In lockstep the vehicle's clock runs ahead of the wall: a LAND that never touches down is given up
+    after ``land_timeout_s`` of vehicle time, not of wall time (it used to fly on for a wall minute)."""
+    from rasmc_offboard.onboard.command_queue import HandBackCommands
+    from rasmc_offboard.onboard.flight_log import FlightLog, read_flight_log
+
+    path = tmp_path / "log.jsonl"
+
+    async def run() -> float:
+        async with vehicle(lambda msg, seen: [ack(msg)]) as (client, autopilot):
+            autopilot.send(autopilot.heartbeat("AUTO.LAND", True))
+            autopilot.send(mavlink.MAVLink_extended_sys_state_message(0, mavlink.MAV_LANDED_STATE_IN_AIR))
+            await asyncio.sleep(0.1)
+            log = FlightLog(path, {"scenario": "t"})
+            t0 = time.monotonic()
+
+            def fast_vehicle_clock() -> float:  # 20x real time, as a fast lockstep flight
+                return 100.0 + 20.0 * (time.monotonic() - t0)
+            await HandBackCommands(client, log, fast_vehicle_clock, time.monotonic,
+                                   land_timeout_s=10.0).land_and_disarm()
+            log.close()
+            return time.monotonic() - t0
+
+    took = asyncio.run(run())
+    assert 0.4 < took < 1.5  # 10 s of vehicle time; the wall clock would have taken 10 s
+    events = [e["event"] for e in read_flight_log(path).events]
+    assert "landing_timed_out" in events and "landed" not in events

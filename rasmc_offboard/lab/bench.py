@@ -10,7 +10,7 @@
   Measured in the same invocation as ``offline_rtf``, so the two can be compared.
 - ``sitl_lockstep_rtf_f450``: the same for motor_loss_30 on the F450 plant (profile f450).
 - ``latency_ms``: p50/p99 of the node's telemetry-in to setpoint-out time (``link.latency_ms``) in a
-  realtime SITL flight of paper_helix.
+  realtime SITL flight of paper_helix, flown by FT-RASMC (``realtime_latency_ms``).
 - ``campaign_1000_wall_s``: ``rasmc-offboard campaign --scenario paper_helix --config paper_tuned
   --runs 1000 --seed 0`` (RASMC, every core), wall time. ``campaign_1000_vectorised_wall_s``: the same
   1000 draws of paper plant + RASMC vectorised across runs in NumPy (``campaign_vector.py``), one
@@ -228,9 +228,11 @@ def sitl_lockstep(instance: int = DEFAULT_INSTANCE_BASE, scenario: str = "paper_
 
 
 def realtime_latency_ms(instance: int = DEFAULT_INSTANCE_BASE + 2) -> dict[str, float]:
-    """The node's telemetry-to-setpoint latency in a realtime SITL flight of paper_helix."""
+    """The node's telemetry-to-setpoint latency in a realtime SITL flight of paper_helix, flown by FT-RASMC:
+    the paper's RASMC under ``paper_tuned``'s torque limit is marginal against real-time jitter (1 of 3
+    realtime flights tipped over 3 s in, on 2 cores; lockstep, the other flights here, is exact)."""
     with tempfile.TemporaryDirectory() as tmp:
-        result = _sitl(True, instance, Path(tmp))
+        result = _sitl(True, instance, Path(tmp), controller="ftrasmc")
     latency = result["link"]["latency_ms"]
     return {"p50": latency["p50"], "p99": latency["p99"], "max": latency["max"],
             "setpoints": result["link"]["setpoints_sent"]}

@@ -495,7 +495,7 @@ def speed_section(m: Measured) -> list[str]:
              "paper_helix via `sitl` in lockstep: bridge sim time / wall time of the whole command"
              + (f" ({lockstep['sim_s']:.1f} s in {lockstep['wall_s']:.1f} s)" if lockstep else "")),
             ("latency_ms", f"p50 {_f(latency.get('p50'), 3)}, p99 {_f(latency.get('p99'), 3)} ms",
-             "node: telemetry in to setpoint out, realtime SITL of paper_helix"),
+             "node: telemetry in to setpoint out, realtime SITL of paper_helix flown by FT-RASMC"),
             ("campaign_1000_wall_s", _campaign_wall(b["campaign_1000_wall_s"], d.get("campaign")),
              "1000 runs of paper_helix, RASMC, a process per core"),
             ("campaign_1000_vectorised_wall_s", _campaign_wall(b["campaign_1000_vectorised_wall_s"],

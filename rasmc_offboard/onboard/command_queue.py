@@ -123,13 +123,25 @@ async def disarm(client: AutopilotClient, timeout_s: float = DISARM_TIMEOUT_S) -
 
 
 async def wait_for_touchdown(client: AutopilotClient, last_sample: Callable[[], float | None],
-                             timeout_s: float = LAND_TIMEOUT_S, silence_s: float = LAND_SILENCE_S) -> bool:
+                             timeout_s: float = LAND_TIMEOUT_S, silence_s: float = LAND_SILENCE_S,
+                             vehicle_time: Callable[[], float | None] = lambda: None) -> bool:
     """Until the vehicle reports it is on the ground (or disarmed, or ``timeout_s``); False when the
     telemetry fell silent for ``silence_s`` (``last_sample``: monotonic time of the last one), so the
-    touchdown cannot be seen and must never be guessed."""
+    touchdown cannot be seen and must never be guessed.
+
+    ``timeout_s`` runs out on the wall clock or on ``vehicle_time`` (the telemetry's clock, s), whichever
+    first: on a vehicle they agree, but in lockstep the simulation runs several times faster than the
+    wall, and a wall-clock wait alone let a LAND that never touched down fly on for minutes.
+    """
     status = client.status
     deadline = time.monotonic() + timeout_s
-    while status.armed and not status.on_ground and time.monotonic() < deadline:
+    started = vehicle_time()
+
+    def expired() -> bool:
+        now = vehicle_time()
+        return time.monotonic() >= deadline or (started is not None and now is not None and now - started >= timeout_s)
+
+    while status.armed and not status.on_ground and not expired():
         last = last_sample()
         if last is not None and time.monotonic() - last > silence_s:
             return False
@@ -140,8 +152,9 @@ async def wait_for_touchdown(client: AutopilotClient, last_sample: Callable[[], 
 class HandBackCommands:
     """Carries out a ``supervisor.HandBack``, logging what the vehicle showed (``handed_back``, ``landed``...).
 
-    ``scenario_time``: the time events are logged at; ``last_sample``: monotonic time of the last
-    accepted telemetry (a LAND that can no longer be watched is left to the autopilot).
+    ``scenario_time``: the time events are logged at (the telemetry's clock, which also times the wait for a
+    touchdown); ``last_sample``: monotonic time of the last accepted telemetry (a LAND that can no longer be
+    watched is left to the autopilot).
     """
 
     def __init__(self, client: AutopilotClient, log: FlightLog, scenario_time: Callable[[], float | None],
@@ -182,7 +195,8 @@ class HandBackCommands:
     async def land_and_disarm(self) -> None:
         """Wait for the touchdown the autopilot reports, then the disarm; never disarm blind."""
         status = self.client.status
-        if not await wait_for_touchdown(self.client, self.last_sample, self.land_timeout_s):
+        if not await wait_for_touchdown(self.client, self.last_sample, self.land_timeout_s,
+                                        vehicle_time=self.scenario_time):
             self.log.event("landing_unseen", self.scenario_time(),
                            why=f"no telemetry for {LAND_SILENCE_S:g} s: the autopilot's LAND goes on unwatched")
             return
