@@ -259,53 +259,44 @@ def test_without_yielding_a_mission_step_rides_through_the_autopilots_own_mode_c
     assert asyncio.run(run()) is True
 
 
-def test_a_land_that_times_out_in_the_air_is_logged_as_such_and_never_disarmed(tmp_path) -> None:
-    """The LAND never reaches the ground within the wait: no "landed" event, no disarm, the autopilot's
-    LAND goes on (it used to log "landed" with on_ground false)."""
+def _land_that_never_touches_down(tmp_path, vehicle_clock, land_timeout_s: float) -> tuple[list[str], int, float]:
+    """A LAND the vehicle reports in the air throughout: the events logged, the disarm commands sent and
+    the wall time the hand-back took. ``vehicle_clock(t0)`` is the telemetry's clock, ``t0`` the start."""
     from rasmc_offboard.onboard.command_queue import HandBackCommands
     from rasmc_offboard.onboard.flight_log import FlightLog, read_flight_log
 
     path = tmp_path / "log.jsonl"
 
-    async def run() -> int:
-        async with vehicle(lambda msg, seen: [ack(msg)]) as (client, autopilot):
-            autopilot.send(autopilot.heartbeat("AUTO.LAND", True))
-            autopilot.send(mavlink.MAVLink_extended_sys_state_message(0, mavlink.MAV_LANDED_STATE_IN_AIR))
-            await asyncio.sleep(0.1)
-            log = FlightLog(path, {"scenario": "t"})
-            await HandBackCommands(client, log, lambda: 1.0, time.monotonic, land_timeout_s=0.3).land_and_disarm()
-            log.close()
-            return len(autopilot.commands(mavlink.MAV_CMD_COMPONENT_ARM_DISARM))
-
-    assert asyncio.run(run()) == 0
-    events = [e["event"] for e in read_flight_log(path).events]
-    assert "landing_timed_out" in events and "landed" not in events and "disarmed" not in events
-
-
-def test_the_wait_for_a_touchdown_runs_out_on_the_vehicles_clock_too(tmp_path) -> None:
-    """In lockstep the vehicle's clock runs ahead of the wall: a LAND that never touches down is given up
-    after ``land_timeout_s`` of vehicle time, not of wall time (it used to fly on for a wall minute)."""
-    from rasmc_offboard.onboard.command_queue import HandBackCommands
-    from rasmc_offboard.onboard.flight_log import FlightLog, read_flight_log
-
-    path = tmp_path / "log.jsonl"
-
-    async def run() -> float:
+    async def run() -> tuple[int, float]:
         async with vehicle(lambda msg, seen: [ack(msg)]) as (client, autopilot):
             autopilot.send(autopilot.heartbeat("AUTO.LAND", True))
             autopilot.send(mavlink.MAVLink_extended_sys_state_message(0, mavlink.MAV_LANDED_STATE_IN_AIR))
             await asyncio.sleep(0.1)
             log = FlightLog(path, {"scenario": "t"})
             t0 = time.monotonic()
-
-            def fast_vehicle_clock() -> float:  # 20x real time, as a fast lockstep flight
-                return 100.0 + 20.0 * (time.monotonic() - t0)
-            await HandBackCommands(client, log, fast_vehicle_clock, time.monotonic,
-                                   land_timeout_s=10.0).land_and_disarm()
+            await HandBackCommands(client, log, lambda: vehicle_clock(t0), time.monotonic,
+                                   land_timeout_s=land_timeout_s).land_and_disarm()
             log.close()
-            return time.monotonic() - t0
+            return len(autopilot.commands(mavlink.MAV_CMD_COMPONENT_ARM_DISARM)), time.monotonic() - t0
 
-    took = asyncio.run(run())
-    assert 0.4 < took < 1.5  # 10 s of vehicle time; the wall clock would have taken 10 s
-    events = [e["event"] for e in read_flight_log(path).events]
+    disarms, took = asyncio.run(run())
+    return [e["event"] for e in read_flight_log(path).events], disarms, took
+
+
+def test_a_land_that_times_out_in_the_air_is_logged_as_such_and_never_disarmed(tmp_path) -> None:
+    """The LAND never reaches the ground within the wait: no "landed" event, no disarm, the autopilot's
+    LAND goes on (it used to log "landed" with on_ground false)."""
+    events, disarms, _ = _land_that_never_touches_down(tmp_path, lambda t0: 1.0, 0.3)
+    assert disarms == 0
+    assert "landing_timed_out" in events and "landed" not in events and "disarmed" not in events
+
+
+def test_the_wait_for_a_touchdown_runs_out_on_the_vehicles_clock_too(tmp_path) -> None:
+    """In lockstep the vehicle's clock runs ahead of the wall: a LAND that never touches down is given up
+    after ``land_timeout_s`` of vehicle time, not of wall time (it used to fly on for a wall minute)."""
+    def fast_vehicle_clock(t0: float) -> float:  # 20x real time, as a fast lockstep flight
+        return 100.0 + 20.0 * (time.monotonic() - t0)
+
+    events, _, took = _land_that_never_touches_down(tmp_path, fast_vehicle_clock, 10.0)
+    assert 0.4 < took < 1.5  # 10 s of vehicle time; the wall clock alone would have taken 10 s
     assert "landing_timed_out" in events and "landed" not in events
