@@ -1,6 +1,6 @@
 # Tuned by rasmc-offboard tune. Objective: mean over every phase of every scenario of (RMS + 0.25 x max) position error [m], offline; infinite if a flight diverges (error > 5.0 m or non-finite).
 # rasmc: rasmc-offboard tune --samples 256 --seed 0 --controller rasmc --config f450 --scenario motor_loss_30 --scenario wind_gust --scenario prototype_circle --param 'position.c[0,1]=0.6:3.75' --param 'position.h[0,1]=1.4:8.75' --param 'attitude.c[0,1]=4:25' --param 'attitude.a[0,1]=8:50' --write config/f450_tuned.yaml --json out/tune/f450_rasmc.json | scenarios motor_loss_30, wind_gust, prototype_circle; plant each scenario's own; 256 candidates, seed 0; best candidate 173, objective 0.0907 m (the base profile's gains: 0.1357 m)
-# ftrasmc: rasmc-offboard tune --samples 256 --seed 0 --controller ftrasmc --config f450 --scenario motor_loss_30 --scenario wind_gust --scenario prototype_circle --param 'position.c[0,1]=1.4:8.75' --param 'position.h[0,1]=1.4:8.75' --param 'attitude.c[0,1]=4:25' --param 'attitude.a[0,1]=8:50' --write config/f450_tuned.yaml --json out/tune/f450_ftrasmc.json | scenarios motor_loss_30, wind_gust, prototype_circle; plant each scenario's own; 256 candidates, seed 0; best candidate 228, objective 0.0335 m (the base profile's gains: 0.0407 m)
+# ftrasmc: rasmc-offboard tune --samples 256 --seed 0 --controller ftrasmc --config f450 --scenario motor_loss_30 --scenario wind_gust --scenario prototype_circle --param 'position.c[0,1]=1.4:8.75' --param 'position.h[0,1]=1.4:8.75' --param 'attitude.c[0,1]=4:25' --param 'attitude.a[0,1]=8:50' --write config/f450_tuned.yaml --json out/tune/f450_ftrasmc.json | scenarios motor_loss_30, wind_gust, prototype_circle; plant each scenario's own; 256 candidates, seed 0; best candidate 177, objective 0.0326 m (the base profile's gains: 0.0412 m)
 # adrc: rasmc-offboard tune --samples 256 --seed 0 --controller adrc --config f450 --scenario motor_loss_30 --scenario wind_gust --scenario prototype_circle --param 'position_bandwidth_rad_s[0,1]=1:6.25' --param 'position_observer_bandwidth_rad_s[0,1]=4:25' --param 'attitude_bandwidth_rad_s[0,1]=3.2:20' --param 'attitude_observer_bandwidth_rad_s[0,1]=12.8:80' --write config/f450_tuned.yaml --json out/tune/f450_adrc.json | scenarios motor_loss_30, wind_gust, prototype_circle; plant each scenario's own; 256 candidates, seed 0; best candidate 236, objective 0.0469 m (the base profile's gains: 0.0676 m)
 # lqr: rasmc-offboard tune --samples 256 --seed 0 --controller lqr --config f450 --scenario motor_loss_30 --scenario wind_gust --scenario prototype_circle --param 'position_q_error[0,1]=7:275' --param 'position_q_rate[0,1]=2:80' --param 'attitude_q_error[0,1]=655:25600' --param 'attitude_q_rate[0,1]=20:800' --write config/f450_tuned.yaml --json out/tune/f450_lqr.json | scenarios motor_loss_30, wind_gust, prototype_circle; plant each scenario's own; 256 candidates, seed 0; best candidate 236, objective 0.0614 m (the base profile's gains: 0.1022 m)
 # pid: rasmc-offboard tune --samples 256 --seed 0 --controller pid --config f450 --scenario motor_loss_30 --scenario wind_gust --scenario prototype_circle --param 'position.position_p[0,1]=0.38:2.4' --param 'position.velocity_p[0,1]=0.72:4.5' --param 'attitude.attitude_p[0,1]=2.6:16' --param 'attitude.rate_p[0,1]=12:75' --write config/f450_tuned.yaml --json out/tune/f450_pid.json | scenarios motor_loss_30, wind_gust, prototype_circle; plant each scenario's own; 256 candidates, seed 0; best candidate 109, objective 0.0939 m (the base profile's gains: 0.2585 m)
@@ -32,8 +32,8 @@ controllers:
       deadzone: 0.0
   ftrasmc:
     position:
-      c: [4.986067415481075, 4.986067415481075, 3.5]
-      h: [6.445916494465668, 6.445916494465668, 3.5]
+      c: [6.562358827959875, 6.562358827959875, 3.5]
+      h: [5.46845922904388, 5.46845922904388, 3.5]
       b: [0.5, 0.5, 0.5]
       observer_bandwidth_rad_s: [8.0, 8.0, 8.0]
       gamma: [0.02, 0.02, 0.02]
@@ -46,10 +46,10 @@ controllers:
       lag_phase_in_s: 0.5
       surface_authority: 0.5
     attitude:
-      c: [21.653234886738964, 21.653234886738964, 10.0]
-      a: [25.33946851996057, 25.33946851996057, 20.0]
+      c: [23.85704891119901, 23.85704891119901, 10.0]
+      a: [27.35642571758825, 27.35642571758825, 20.0]
       b: [0.5, 0.5, 0.5]
-      observer_bandwidth_rad_s: [20.0, 20.0, 20.0]
+      observer_bandwidth_rad_s: [8.0, 8.0, 8.0]
       gamma: [0.02, 0.02, 0.02]
       drag_leak: 0.2
       drag_max_per_s: [2.0, 2.0, 2.0]

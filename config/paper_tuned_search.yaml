@@ -36,6 +36,7 @@ controllers:
       h: [2.534610369550396, 2.534610369550396, 3.5]
       b: [0.5, 0.5, 0.5]
       observer_bandwidth_rad_s: [40.0, 40.0, 40.0]
+      observer_noise_budget_mps2: 0.03
       gamma: [0.02, 0.02, 0.02]
       drag_leak: 0.2
       drag_max_per_s: [0.1, 0.1, 0.1]
