@@ -226,12 +226,9 @@ class Autopilot:
         """What PX4's MPC believes: its mass is whatever MPC_THR_HOVER implies (it never knows kg)."""
         hover = self.params["MPC_THR_HOVER" if self.personality.is_px4 else "MOT_THST_HOVER"]
         mass = hover * self.full_thrust_n / self.gravity
-        return ThrustLimits(mass, TILT_MAX_RAD, self._min_thrust_n(), self.full_thrust_n,
+        min_thrust = min(MIN_THRUST, MIN_THRUST_HOVER_SHARE * hover) * self.full_thrust_n
+        return ThrustLimits(mass, TILT_MAX_RAD, min_thrust, self.full_thrust_n,
                             self.profile.limits.vertical_accel_min_mps2)
-
-    def _min_thrust_n(self) -> float:
-        hover = self.params["MPC_THR_HOVER" if self.personality.is_px4 else "MOT_THST_HOVER"]
-        return min(MIN_THRUST, MIN_THRUST_HOVER_SHARE * hover) * self.full_thrust_n
 
     def param_changed(self, name: str) -> None:
         if name in ("MPC_THR_HOVER", "MOT_THST_HOVER"):
@@ -699,7 +696,7 @@ class Autopilot:
         accel = kp * err + self._climb_integral
         tilt = max(math.cos(st.phi) * math.cos(st.theta), 0.5)
         mass = self.position.limits.mass_kg
-        return clamp(mass * (self.gravity + accel) / tilt, self._min_thrust_n(), self.full_thrust_n)
+        return clamp(mass * (self.gravity + accel) / tilt, self.position.limits.thrust_min_n, self.full_thrust_n)
 
     def _mix_faults(self, u: ControlInput) -> ControlInput:
         if not self.motor_fault:

@@ -152,30 +152,31 @@ def sitl_runs(scenario: str, realtime: bool, instance: int) -> list[dict[str, An
     return runs
 
 
-def _bridge_flight(job: tuple[str, str, str, str, str, int]) -> dict[str, Any]:
-    """One lockstep flight over the bridge (PX4 personality); a process-pool task."""
+def _bridge_flights(jobs: Sequence[tuple[str, str, str, str, str]], instance: int) -> list[dict[str, Any]]:
+    """Lockstep flights over the bridge (PX4 personality), one after another on ``instance``; a pool task."""
     from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
 
-    scenario, plant, config, setpoint, controller, instance = job
-    with tempfile.TemporaryDirectory() as tmp:
-        result, code = run_sitl(SitlOptions(scenario=scenario, controller=controller, plant=plant, config=config,
-                                            instance=instance, setpoint=setpoint, out_dir=Path(tmp)))
-    return {**result, "setpoint": setpoint, "exit_code": code}
+    out = []
+    for scenario, plant, config, setpoint, controller in jobs:
+        with tempfile.TemporaryDirectory() as tmp:
+            result, code = run_sitl(SitlOptions(scenario=scenario, controller=controller, plant=plant, config=config,
+                                                instance=instance, setpoint=setpoint, out_dir=Path(tmp)))
+        out.append({**result, "setpoint": setpoint, "exit_code": code})
+    return out
 
 
 def bridge_runs() -> dict[tuple[str, str], list[dict[str, Any]]]:
-    """Every benchmark scenario in every setpoint mode, every controller, two flights at a time."""
+    """Every benchmark scenario in every setpoint mode, every controller: one process per instance, each
+    flying every n-th flight, so no two flights share an instance's ports."""
     jobs = [(scenario, plant, config, setpoint, name)
             for scenario, plant, config in BRIDGE_SCENARIOS for setpoint in BRIDGE_SETPOINTS for name in CONTROLLERS]
+    n = len(BRIDGE_INSTANCES)
+    with ProcessPoolExecutor(n) as pool:
+        shares = [pool.submit(_bridge_flights, jobs[i::n], instance) for i, instance in enumerate(BRIDGE_INSTANCES)]
+        flown = [share.result() for share in shares]
     out: dict[tuple[str, str], list[dict[str, Any]]] = {}
-    with ProcessPoolExecutor(len(BRIDGE_INSTANCES)) as pool:
-        pending = []
-        for k, job in enumerate(jobs):
-            pending.append((job, pool.submit(_bridge_flight, (*job, BRIDGE_INSTANCES[k % len(BRIDGE_INSTANCES)]))))
-            if len(pending) == len(BRIDGE_INSTANCES) or k == len(jobs) - 1:  # an instance is reused only when free
-                for (scenario, _, _, setpoint, _), future in pending:
-                    out.setdefault((scenario, setpoint), []).append(future.result())
-                pending = []
+    for k, (scenario, _, _, setpoint, _) in enumerate(jobs):  # back in the jobs' order
+        out.setdefault((scenario, setpoint), []).append(flown[k % n][k // n])
     return out
 
 

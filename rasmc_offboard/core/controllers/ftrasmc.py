@@ -176,7 +176,6 @@ class FtRasmcPosition:
         self.schedules = ([NoiseScheduledBandwidth(g.observer_noise_budget_mps2, g.observer_bandwidth_min_rad_s,
                                                    g.observer_bandwidth_rad_s[i], dt) for i in range(3)]
                           if g.observer_noise_budget_mps2 > 0.0 else None)
-        self.noise_m: list[float | None] = [None, None, None]
         self.saturated = (False, False, False)
         self.thrust_n = mass_kg * gravity
         self.lag_max = gains.lag_lumped_max_rad
@@ -192,7 +191,6 @@ class FtRasmcPosition:
         self._command = AttitudeTarget(self.thrust_n, 0.0, 0.0, 0.0)
         self._last_thrust_vector = None
         self._linear_s = 0.0
-        self.noise_m = [None, None, None]
         for axis, noise in zip(self.axes, self.noise, strict=True):
             axis.reset()
             noise.reset()
@@ -224,9 +222,9 @@ class FtRasmcPosition:
     def _schedule_observers(self, t: float, st: VehicleState) -> None:
         """Measure each axis's position noise; if scheduled, set its observer's bandwidth from it."""
         for i, (noise, y, v) in enumerate(zip(self.noise, (st.x, st.y, st.z), (st.vx, st.vy, st.vz), strict=True)):
-            self.noise_m[i] = noise.update(t, y, v)
+            measured = noise.update(t, y, v)
             if self.schedules is not None:
-                self.axes[i].observer.set_bandwidth(self.schedules[i].bandwidth(self.noise_m[i]))
+                self.axes[i].observer.set_bandwidth(self.schedules[i].bandwidth(measured))
 
     def _observe_thrust(self, st: VehicleState) -> None:
         """Hold for the observers the specific thrust the vehicle gets: the thrust command along the
@@ -262,7 +260,7 @@ class FtRasmcPosition:
         out.update({f"sigma_{n}": a.sigma_hat for n, a in zip(self.AXES, self.axes)})
         out.update({f"dist_{n}": a.observer.z3 for n, a in zip(self.AXES, self.axes)})
         out.update({f"observer_bw_{n}": a.observer.bandwidth for n, a in zip(self.AXES, self.axes)})
-        out.update({f"pos_noise_{n}_m": noise or 0.0 for n, noise in zip(self.AXES, self.noise_m)})  # 0: not yet
+        out.update({f"pos_noise_{n}_m": noise.estimate or 0.0 for n, noise in zip(self.AXES, self.noise)})  # 0: not yet
         return out
 
 

@@ -87,8 +87,13 @@ class PositionNoise:
         self._mean_square = 0.0
         self._samples = 0
 
+    @property
+    def estimate(self) -> float | None:
+        """The noise estimate, ``None`` until there is one."""
+        return math.sqrt(self._mean_square) if self._samples else None
+
     def update(self, t: float, position: float, velocity: float) -> float | None:
-        """Take one measurement; returns the noise estimate, ``None`` until there is one."""
+        """Take one measurement; returns ``estimate``."""
         last, self._last = self._last, (t, position, velocity)
         if last is not None:
             t0, y0, v0 = last
@@ -98,4 +103,4 @@ class PositionNoise:
                 self._samples += 1
                 weight = max(1.0 / self._samples, 1.0 - math.exp(-dt / self.time_constant))
                 self._mean_square += weight * (0.5 * r * r - self._mean_square)
-        return math.sqrt(self._mean_square) if self._samples else None
+        return self.estimate
