@@ -52,6 +52,7 @@ def test_a_link_that_cannot_open_is_one_line_and_exit_1(tmp_path: Path, url: str
     assert result.returncode == exit_codes.ERROR
     one_line_error(result, said)
     assert result.stdout == ""
+    assert not list(tmp_path.glob("*.jsonl"))  # no flight, no (empty) flight log left behind
 
 
 def test_report_on_a_missing_file_or_a_file_that_is_not_a_flight_log(tmp_path: Path) -> None:

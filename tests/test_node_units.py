@@ -6,6 +6,7 @@ import asyncio
 import math
 import socket
 import struct
+import time
 from pathlib import Path
 
 import pytest
@@ -14,6 +15,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from rasmc_offboard.core import modes
 from rasmc_offboard.onboard.autopilot_client import decode_param
 from rasmc_offboard.onboard.flight_log import FlightLog, FlightLogError, read_flight_log
+from rasmc_offboard.onboard.fly import log_paths
 from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
 from rasmc_offboard.onboard.setpoints import Setpoint
 from rasmc_offboard.onboard.telemetry import TelemetryFilter
@@ -130,3 +132,15 @@ def test_a_cut_flight_log_reads_up_to_its_last_whole_line(tmp_path: Path) -> Non
     (tmp_path / "other.txt").write_text("hello\n")
     with pytest.raises(FlightLogError):
         read_flight_log(tmp_path / "other.txt")
+
+
+def test_a_log_name_already_taken_is_never_reused(tmp_path: Path) -> None:
+    now = time.time()
+    taken = [tmp_path / f"{time.strftime('%Y%m%d-%H%M%S', time.localtime(now + k))}-hover.jsonl" for k in range(3)]
+    for path in taken:  # this second's name and the next two: the call below cannot miss them
+        path.write_text("another flight\n")
+    first, tlog = log_paths(tmp_path, "hover")
+    second, _ = log_paths(tmp_path, "hover")
+    assert first not in taken and second not in taken and first != second
+    assert first.exists() and first.stem.endswith("-hover-2") and tlog == first.with_suffix(".tlog")
+    assert all(path.read_text() == "another flight\n" for path in taken)

@@ -225,3 +225,24 @@ def test_sustained_tracking_error_hands_back_to_hold(tmp_path: Path) -> None:
     assert result["failsafe"]["triggered"] and result["failsafe"]["reason"].startswith("tracking error")
     assert 6.3 <= result["failsafe"]["t_s"] < 7.0
     assert result["vehicle_final"]["mode"] == "AUTO.LOITER"
+
+
+def test_two_flights_started_together_into_one_directory_keep_separate_logs(tmp_path: Path) -> None:
+    """Log names carry the second they were made in; two ``sitl`` runs side by side once wrote one file."""
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text("name: short\nplant: paper\nduration_s: 3\ninitial: {position_m: [0, 0, 2]}\n"
+                        "trajectory: {kind: hover, center_m: [0, 0, 2]}\n")
+    runs = [subprocess.Popen([sys.executable, "-m", "rasmc_offboard.cli", "sitl", "--scenario", str(scenario),
+                              "--config", CONFIG, "--controller", controller, "--instance", str(instance),
+                              "--out", str(tmp_path), "-q", "--json", str(tmp_path / f"{controller}.json")],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            for controller, instance in (("lqr", 14), ("pid", 15))]
+    for run in runs:
+        assert run.wait(timeout=120) == exit_codes.DONE, run.stderr.read() if run.stderr else ""
+    logs = sorted((tmp_path / "logs").glob("*.jsonl"))
+    assert len(logs) == 2
+    controllers = sorted(read_flight_log(log).header["controller"] for log in logs)
+    assert controllers == ["lqr", "pid"]
+    for controller in ("lqr", "pid"):
+        summary = json.loads((tmp_path / f"{controller}.json").read_text())
+        assert summary["controller"] == read_flight_log(summary["log"]).header["controller"] == controller

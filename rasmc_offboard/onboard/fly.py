@@ -35,9 +35,20 @@ def _jitter(ticks: list[float], period_s: float) -> list[float]:
 
 
 def log_paths(log_dir: Path, scenario: str) -> tuple[Path, Path]:
+    """``<stamp>-<scenario>.jsonl`` and ``.tlog``, the flight log's name reserved by creating it.
+
+    Two flights started in the same second into one directory (two ``sitl`` runs side by side) would
+    otherwise write one file and each read back a mix, so a name already taken gets ``-2``, ``-3``, ...
+    """
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    base = log_dir / f"{stamp}-{scenario}"
-    return base.with_suffix(".jsonl"), base.with_suffix(".tlog")
+    for n in itertools.count(1):
+        base = log_dir / (f"{stamp}-{scenario}" if n == 1 else f"{stamp}-{scenario}-{n}")
+        try:
+            base.with_suffix(".jsonl").open("x").close()
+        except FileExistsError:
+            continue
+        return base.with_suffix(".jsonl"), base.with_suffix(".tlog")
+    raise AssertionError("unreachable")
 
 
 def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
@@ -130,7 +141,6 @@ async def open_link(opts: FlyOptions, tlog: str) -> Any:
 
 async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | None, int]:
     """Fly once; returns the summary (None if no vehicle ever answered) and the exit code (``exit_codes``)."""
-    flight_log, tlog = log_paths(Path(opts.log_dir), opts.scenario.name)
     header = {"scenario": opts.scenario.name, "controller": opts.controller, "profile": opts.profile.name,
               "autopilot": opts.autopilot, "setpoint": opts.setpoint, "auto": opts.auto, "url": opts.url,
               "backend": opts.backend,
@@ -138,12 +148,14 @@ async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | N
               "first_event_s": opts.scenario.first_event_s(), "duration_s": opts.scenario.duration_s}
     try:
         Path(opts.log_dir).mkdir(parents=True, exist_ok=True)
+        flight_log, tlog = log_paths(Path(opts.log_dir), opts.scenario.name)
     except OSError as exc:
         print(f"rasmc-offboard fly: --log-dir {opts.log_dir}: {exc.strerror}", file=sys.stderr)
         return None, exit_codes.REFUSED
     try:
         link = await open_link(opts, str(tlog))
     except LinkError as exc:
+        flight_log.unlink(missing_ok=True)  # reserved, never written: no flight happened
         print(f"rasmc-offboard fly: {exc}", file=sys.stderr)
         return None, exit_codes.ERROR
     log = FlightLog(flight_log, header)
