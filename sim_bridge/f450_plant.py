@@ -40,7 +40,7 @@ from rasmc_offboard.core.frames import euler_from_quat
 from rasmc_offboard.core.plant_params import F450Params
 from rasmc_offboard.core.scenario import MotorFault, Scenario, Wind
 from rasmc_offboard.core.types import ControlInput, VehicleState
-from sim_bridge.mixer import ALPHA_TOL, Mixer
+from sim_bridge.mixer import THRUST_TOL_N, Mixer
 from sim_bridge.paper_plant import _forcing
 from sim_bridge.perturbations import Perturbations
 from sim_bridge.wind import WindField
@@ -83,8 +83,10 @@ def _effects_at(rows: np.ndarray, ts: float, b: float, lag: float, out: np.ndarr
 
 
 @njit(cache=True)
-def _yaw_share(share: float, d: np.ndarray, e: np.ndarray, lo: float, hi: float) -> float:
-    """``Mixer._yaw_share`` compiled; NaN for None."""
+def _yaw_share(share: float, d: np.ndarray, e: np.ndarray, lo: float, hi: float, slack: float) -> float:
+    """``Mixer._yaw_share`` compiled; NaN for None. ``slack`` is ``THRUST_TOL_N``, passed in: numba's cache
+    would keep an imported constant's value from when it compiled."""
+    lo, hi = lo - slack, hi + slack
     a_lo, a_hi = 0.0, 1.0
     for i in range(4):
         f = share + d[i]
@@ -95,11 +97,12 @@ def _yaw_share(share: float, d: np.ndarray, e: np.ndarray, lo: float, hi: float)
             a_lo, a_hi = max(a_lo, (hi - f) / ei), min(a_hi, (lo - f) / ei)
         elif not (lo <= f <= hi):
             return math.nan
-    return a_hi if a_lo <= a_hi + ALPHA_TOL else math.nan
+    return a_hi if a_lo <= a_hi else math.nan
 
 
 @njit(cache=True)
-def _speed_commands(u: np.ndarray, inv: np.ndarray, lo: float, hi: float, ib: float, out: np.ndarray) -> None:
+def _speed_commands(u: np.ndarray, inv: np.ndarray, lo: float, hi: float, ib: float, slack: float,
+                    out: np.ndarray) -> None:
     """``Mixer.allocate`` then ``sqrt(F / b)`` per rotor, compiled (the same operations in the same order)."""
     roll, pitch, yaw = u[1], u[2], u[3]
     d = np.empty(4)
@@ -108,7 +111,7 @@ def _speed_commands(u: np.ndarray, inv: np.ndarray, lo: float, hi: float, ib: fl
         d[i] = inv[i, 1] * roll + inv[i, 2] * pitch
         e[i] = inv[i, 3] * yaw
     share = inv[0, 0] * u[0]
-    alpha = _yaw_share(share, d, e, lo, hi)
+    alpha = _yaw_share(share, d, e, lo, hi, slack)
     if math.isnan(alpha):
         low, high = d.min(), d.max()
         if high - low > hi - lo:
@@ -118,7 +121,7 @@ def _speed_commands(u: np.ndarray, inv: np.ndarray, lo: float, hi: float, ib: fl
             share = lo - low * scale
         else:
             share = min(max(share, lo - low), hi - high)
-        alpha = _yaw_share(share, d, e, lo, hi)
+        alpha = _yaw_share(share, d, e, lo, hi, slack)
         if math.isnan(alpha):
             alpha = 0.0
     for i in range(4):
@@ -172,7 +175,7 @@ def _stage_forcing(t: float, u: np.ndarray, origin: float, dist: np.ndarray, fau
     """Rotor speed commands for the faulted ``U`` (paper Eq. 19) and the d_i at plant time ``t``."""
     applied = np.empty(4)
     _forcing(t, u, origin, dist, faults, applied, accel)
-    _speed_commands(applied, inv, mix[0], mix[1], mix[2], speeds)
+    _speed_commands(applied, inv, mix[0], mix[1], mix[2], mix[4], speeds)
 
 
 @njit(cache=True)
@@ -289,7 +292,7 @@ class F450Plant:
                       klx * im, kly * im, klz * im, p.drag_quadratic_ns2_m2, *p.drag_rotational_nms_rad,
                       p.gravity_mps2, *mx, *my, *mz, 1.0 / p.motor_time_constant_s])
         b = p.rotor_thrust_coeff_n_per_rad2_s2
-        mix = np.array([self.mixer.thrust_min_n, self.mixer.thrust_max_n, 1.0 / b, b])
+        mix = np.array([self.mixer.thrust_min_n, self.mixer.thrust_max_n, 1.0 / b, b, THRUST_TOL_N])
         return k, np.array(self.mixer.inverse), mix
 
     def _warm_up(self) -> None:

@@ -19,7 +19,10 @@ from rasmc_offboard.core.types import ControlInput
 
 Quad = tuple[float, float, float, float]
 
-ALPHA_TOL = 1e-9  # rounding slack when a limit is met exactly (a motor at 0 N or at full thrust)
+# Rounding slack on the per-motor limits when one is met exactly (a motor at 0 N or at full thrust), in
+# newtons: as a slack on the yaw share it would scale with 1 / yaw, and a request with almost no yaw
+# (2e-9 N m, found by the property test) then read 1e-14 N of rounding as a limit it could not meet.
+THRUST_TOL_N = 1e-12  # about 100 x the rounding of a 10 N sum
 
 # (x sign, y sign, spin) per motor, PX4 order; spin +1 = CCW seen from above.
 X_LAYOUT: tuple[tuple[int, int, int], ...] = ((1, -1, 1), (-1, 1, 1), (1, 1, -1), (-1, -1, -1))
@@ -84,14 +87,13 @@ class Mixer:
             else:
                 share = min(max(share, lo - low), hi - high)
             alpha = self._yaw_share(share, d, e) or 0.0
-        # Within the limits exactly: ALPHA_TOL's slack on alpha, times a large yaw column, could leave one a
-        # few nN outside.
+        # Within the limits exactly: THRUST_TOL_N's slack could leave one a piconewton outside.
         return (min(max(share + d[0] + alpha * e[0], lo), hi), min(max(share + d[1] + alpha * e[1], lo), hi),
                 min(max(share + d[2] + alpha * e[2], lo), hi), min(max(share + d[3] + alpha * e[3], lo), hi))
 
     def _yaw_share(self, share: float, d: Quad, e: Quad) -> float | None:
         """The largest ``alpha`` in [0, 1] with every ``share + d_i + alpha e_i`` within the limits, or None."""
-        lo, hi = self.thrust_min_n, self.thrust_max_n
+        lo, hi = self.thrust_min_n - THRUST_TOL_N, self.thrust_max_n + THRUST_TOL_N
         a_lo, a_hi = 0.0, 1.0
         for di, ei in zip(d, e, strict=True):
             f = share + di
@@ -101,4 +103,4 @@ class Mixer:
                 a_lo, a_hi = max(a_lo, (hi - f) / ei), min(a_hi, (lo - f) / ei)
             elif not lo <= f <= hi:
                 return None
-        return a_hi if a_lo <= a_hi + ALPHA_TOL else None
+        return a_hi if a_lo <= a_hi else None

@@ -98,3 +98,9 @@ def test_impossible_roll_pitch_keeps_its_direction() -> None:
     assert got.roll_nm / got.pitch_nm == pytest.approx(-2.0)
     assert 0.0 < got.roll_nm < 6.0
     assert max(f) == pytest.approx(F_MAX) and min(f) == pytest.approx(MIXER.thrust_min_n)
+
+
+def test_a_motor_at_full_thrust_with_almost_no_yaw_round_trips() -> None:
+    """Found by the property test above: 2e-9 N m of yaw, one motor at full thrust and one at zero."""
+    thrusts = (0.0, F_MAX, 5.9275, 4.0000001192092896)
+    assert MIXER.allocate(MIXER.wrench(thrusts)) == pytest.approx(thrusts, abs=1e-9)
