@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -114,3 +115,22 @@ def test_the_hover_thrust_estimate_learns_only_in_control_airborne_and_in_the_no
         ct.learn_hover(2000 + 20 * k, 0.0, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), in_control=True, airborne=True,
                        in_node_mode=True)
     assert ct.hover.updates > 0
+
+
+def test_with_the_prediction_on_half_the_response_is_predicted_and_the_gains_fit_the_rest(log: FlightLog) -> None:
+    predicting = replace(PROFILE, node=replace(PROFILE.node, attitude_prediction=True))
+    hover = HoverThrustEstimator(PROFILE.vehicle.hover_thrust_normalised, PROFILE.vehicle.gravity_mps2)
+    ct = ControlTick(predicting, load_scenario("prototype_circle"), "rasmc", "attitude", hover, log)
+    velocity_gain = ct.ctrl.position.horizontal_velocity_gain()
+    ct.fit_to_parameters(0.25, "px4")  # 0.25 s + PX4's unseen 0.10 s
+    assert ct.predictor is not None and ct.predictor.horizon_s == pytest.approx(0.175)
+    assert ct.ctrl.horizontal_scale == pytest.approx(min(1.0, 1.0 / (velocity_gain * 0.21)))
+    plain = tick(log)  # the default: no prediction, the gains fitted to the whole response
+    plain.fit_to_parameters(0.25, "px4")
+    assert plain.predictor is None
+    assert plain.ctrl.horizontal_scale == pytest.approx(min(1.0, 1.0 / (velocity_gain * 0.35)))
+    rates = ControlTick(predicting, load_scenario("prototype_circle"), "rasmc", "rates", hover, log)
+    assert rates.predictor is None  # rates: the companion closes the attitude loop itself
+    log.close()
+    fits = [e for e in read_flight_log(log.path).events if e["event"] == "position_loop_fit"]
+    assert [e["predicted_s"] for e in fits] == pytest.approx([0.175, 0.0])

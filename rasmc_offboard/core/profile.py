@@ -114,6 +114,10 @@ class NodeConfig:
     signing_key_file: str | None = None
     takeoff_altitude_m: float = field(default=2.0, metadata=bounds(gt=0.0))  # --auto only
     connect_timeout_s: float = field(default=30.0, metadata=bounds(gt=0.0))
+    # attitude setpoints: the position loop acts on the state predicted over part of the autopilot's attitude
+    # response (onboard/delay_predictor.py). Off by default: on the real autopilots it helped FT-RASMC on
+    # ArduCopter, cost LQR there and rang once on PX4 SIH (README "Predicting over the autopilot's response")
+    attitude_prediction: bool = False
 
 
 @dataclass(frozen=True)

@@ -2,11 +2,12 @@
 
 Owns everything a step carries over to the next: the controller, the trajectory clock and the
 origin and heading it is flown relative to, the braking reference after the trajectory, the last
-position-loop target, the hover-thrust learning and the in-flight fit of the autopilot's
-attitude response. No sockets and no clock: time is the telemetry's ``time_boot_ms``, and what a
-step decides goes back to the caller (the setpoint, the log row), so a step can be run and
-checked without a vehicle. The node calls, per tick in control: ``begin`` (the trajectory clock),
-``brake`` after the end, ``position`` (its safety checks run here), ``setpoint``.
+position-loop target, the hover-thrust learning, the in-flight fit of the autopilot's attitude
+response and the prediction over its delay (``delay_predictor.py``). No sockets and no clock:
+time is the telemetry's ``time_boot_ms``, and what a step decides goes back to the caller (the
+setpoint, the log row), so a step can be run and checked without a vehicle. The node calls, per
+tick in control: ``begin`` (the trajectory clock), ``brake`` after the end, ``position`` (its
+safety checks run here), ``setpoint``.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from rasmc_offboard.core.scenario import Scenario
 from rasmc_offboard.core.trajectories import make_trajectory
 from rasmc_offboard.core.types import AttitudeTarget, BodyTorques, Reference, VehicleState
 from rasmc_offboard.onboard.attitude_response import fit, slow_response_warning
+from rasmc_offboard.onboard.delay_predictor import DelayPredictor
 from rasmc_offboard.onboard.flight_log import FlightLog
 from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
 from rasmc_offboard.onboard.rate_command import RateCommand
@@ -33,6 +35,16 @@ RESPONSE_FIT_S = 2.5  # fit the autopilot's attitude response on the first secon
 # The pure delay the attitude parameters do not show, identified on the real autopilots' SITL
 # (docs/real-sitl-results.md): PX4 SIH 0.10 s, ArduCopter 0.02 s. The in-flight fit refines it.
 UNSEEN_ATTITUDE_DELAY_S = {"px4": 0.10, "ardupilot": 0.02}
+# With attitude setpoints and the prediction on (delay_predictor.py): the horizon, and the response the
+# gains and the position observers are fitted to, as shares of the identified response (lag + delay).
+# The fit's split between lag and delay is not reliable (0.12 + 0.04 s and 0.18 + 0.06 s in two flights
+# on one bridge) and the bridge's PX4 has lags only, but a lag acts as a delay of its time constant at
+# low frequency, and the sum is reliable. Flown on the bridge's PX4 (four benchmark scenarios, FT-RASMC
+# and LQR; README "Predicting over the autopilot's delay"): horizon 1.0 with gains fitted to 0.3 rang
+# until the guard, 0.5 with 1.0 was slow, 0.75 with 0.5 in between, 0.5 with 0.6 the best for both;
+# the whole delay of each autopilot (0.10 / 0.02 s) with the gains fitted to the rest was worse.
+PREDICTED_SHARE = 0.5
+FITTED_SHARE = 0.6
 
 
 def stopping_reference(end: Reference, s: float, time_constant_s: float) -> Reference:
@@ -84,6 +96,9 @@ class ControlTick:
         self.last_position_ms: int | None = None
         self.stop_from: Reference | None = None  # the trajectory's end, once the node brakes to rest
         self.response_samples: list[tuple[float, ...]] | None = []  # until the response is fitted
+        # With attitude setpoints: the state predicted over part of the autopilot's response, once it is known
+        self.predictor = (DelayPredictor(profile.vehicle.mass_kg)
+                          if setpoint == "attitude" and profile.node.attitude_prediction else None)
         self.last_thrust_norm = 0.0
         self.last_velocity: tuple[int, float] | None = None
         self.hover_at_start: float | None = None  # the hover-thrust estimate when control began
@@ -123,6 +138,8 @@ class ControlTick:
             self.origin = (state.x - init[0], state.y - init[1], oz)
             self.yaw_offset = state.psi - scn.initial.yaw_rad
             self.ctrl.reset()
+            if self.predictor is not None:
+                self.predictor.reset()
             self.last_position_ms = None
             self.hover_at_start = self.hover.hover
             self.log.event("control_start", 0.0, position=[state.x, state.y, state.z], origin=list(self.origin))
@@ -153,11 +170,21 @@ class ControlTick:
         return ref
 
     def position(self, tau: float, state: VehicleState) -> PositionStep:
-        """The reference, and the position loop on the ticks that fall on its period."""
+        """The reference, and the position loop on the ticks that fall on its period: with a delay to
+        predict over, on the state and the reference that far ahead (``delay_predictor.py``)."""
         ref = self.reference(tau)
         due = self.last_position_ms is None or self.now_ms - self.last_position_ms >= self.position_period_ms - 0.5
         if due or self.target_cmd is None:
-            self.target_cmd = self.ctrl.position.update(tau, state, ref)
+            predictor = self.predictor
+            if predictor is None or predictor.horizon_s <= 0.0:
+                self.target_cmd = self.ctrl.position.update(tau, state, ref)
+            else:
+                predictor.observe(tau, state)
+                self.ctrl.measure(tau, state)
+                ahead = self.reference(tau + predictor.horizon_s)
+                self.target_cmd = self.ctrl.position.update(tau, predictor.predict(tau, state), ahead)
+            if predictor is not None:
+                predictor.commanded(tau, self.target_cmd)
             self.last_position_ms = self.now_ms
             due = True
         return PositionStep(tau, ref, due)
@@ -242,9 +269,17 @@ class ControlTick:
 
     def fit_position_loop(self, tau: float | None, response_s: float, source: str) -> None:
         """Fit the horizontal position loop to the autopilot's attitude response (lag plus delay), never
-        faster than the profile's: ``DualLoop.fit_inner_loop``. Only with attitude setpoints (the response
-        is fitted on them)."""
+        faster than the profile's (``DualLoop.fit_inner_loop``). With the prediction on, it predicts over
+        ``PREDICTED_SHARE`` of the response, and gains and position observers are fitted to
+        ``FITTED_SHARE`` of it. Only with attitude setpoints (the response is fitted on them)."""
         if self.setpoint_kind != "attitude":
             return
-        r = self.ctrl.fit_inner_loop(response_s)
-        self.log.event("position_loop_fit", tau, response_s=response_s, source=source, scale=r)
+        fitted_s, predicted_s = response_s, 0.0
+        if self.predictor is not None:
+            predicted_s = PREDICTED_SHARE * response_s
+            self.predictor.horizon_s = predicted_s
+            fitted_s = FITTED_SHARE * response_s
+            self.ctrl.limit_horizontal_observers(1.0 / fitted_s)
+        r = self.ctrl.fit_inner_loop(fitted_s)
+        self.log.event("position_loop_fit", tau, response_s=response_s, source=source, scale=r,
+                       predicted_s=predicted_s)

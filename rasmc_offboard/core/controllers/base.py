@@ -64,6 +64,19 @@ class DualLoop:
     def estimates(self) -> dict[str, float]:
         return {**self.position.estimates(), **self.attitude.estimates()}
 
+    def measure(self, t: float, state: VehicleState) -> None:
+        """The measured state, when the position loop is handed a predicted one (``delay_predictor.py``):
+        for a loop that measures something on the real vehicle (FT-RASMC: its position noise)."""
+        measure = getattr(self.position, "measure", None)
+        if measure is not None:
+            measure(t, state)
+
+    def limit_horizontal_observers(self, bandwidth_rad_s: float) -> None:
+        """For a position loop with disturbance observers (FT-RASMC): at most this fast on x and y."""
+        limit = getattr(self.position, "limit_horizontal_observers", None)
+        if limit is not None:
+            limit(bandwidth_rad_s)
+
     def fit_inner_loop(self, response_s: float) -> float:
         """Fit the horizontal position loop to the autopilot's attitude response (lag plus delay): the
         profile's gains slowed by ``inner_loop_scale``, never made faster than the profile's. Each call

@@ -183,9 +183,13 @@ class FtRasmcPosition:
         self._linear_s = 0.0
         self._command = AttitudeTarget(self.thrust_n, 0.0, 0.0, 0.0)
         self._last_thrust_vector: tuple[float, float, float] | None = None
+        self._measured_at: float | None = None  # the time ``measure`` last saw the measured state
+        self._design_bandwidth = gains.observer_bandwidth_rad_s
+        self._horizontal_bandwidth_max = math.inf  # ``limit_horizontal_observers``
 
     def reset(self) -> None:
         self.clock.reset()
+        self._measured_at = None
         self.saturated = (False, False, False)
         self.thrust_n = self.mass * self.gravity
         self._command = AttitudeTarget(self.thrust_n, 0.0, 0.0, 0.0)
@@ -198,7 +202,8 @@ class FtRasmcPosition:
     def update(self, t: float, st: VehicleState, ref: Reference) -> AttitudeTarget:
         dt = self.clock.step(t)
         ax, ay, az = self.axes
-        self._schedule_observers(t, st)
+        if self._measured_at != t:
+            self._schedule_observers(t, st)
         self._observe_thrust(st)
         ax.observer.update(st.x, st.vx, dt)
         ay.observer.update(st.y, st.vy, dt)
@@ -219,12 +224,31 @@ class FtRasmcPosition:
             axis.adapt(s, rate, dt, frozen)
         return target
 
+    def measure(self, t: float, st: VehicleState) -> None:
+        """The measured state before ``update`` is handed a predicted one (``onboard/delay_predictor.py``):
+        the noise is measured on the vehicle, not on the prediction (whose steps follow the commands)."""
+        self._schedule_observers(t, st)
+        self._measured_at = t
+
     def _schedule_observers(self, t: float, st: VehicleState) -> None:
         """Measure each axis's position noise; if scheduled, set its observer's bandwidth from it."""
         for i, (noise, y, v) in enumerate(zip(self.noise, (st.x, st.y, st.z), (st.vx, st.vy, st.vz), strict=True)):
             measured = noise.update(t, y, v)
             if self.schedules is not None:
-                self.axes[i].observer.set_bandwidth(self.schedules[i].bandwidth(measured))
+                self.axes[i].observer.set_bandwidth(self._capped(i, self.schedules[i].bandwidth(measured)))
+
+    def limit_horizontal_observers(self, bandwidth_rad_s: float) -> None:
+        """At most ``bandwidth_rad_s`` on x and y (each call replaces the last): with the delay predicted
+        (``onboard/delay_predictor.py``) the observers see the predicted vehicle, which differs from the
+        real one by the inner loop's unpredicted lag; faster, they feed that difference back as a
+        disturbance (measured on paper_helix, README)."""
+        self._horizontal_bandwidth_max = bandwidth_rad_s
+        for i in (0, 1):
+            if self.schedules is None:
+                self.axes[i].observer.set_bandwidth(self._capped(i, self._design_bandwidth[i]))
+
+    def _capped(self, axis: int, bandwidth: float) -> float:
+        return min(bandwidth, self._horizontal_bandwidth_max) if axis < 2 else bandwidth
 
     def _observe_thrust(self, st: VehicleState) -> None:
         """Hold for the observers the specific thrust the vehicle gets: the thrust command along the
