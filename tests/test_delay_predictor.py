@@ -18,6 +18,7 @@ from rasmc_offboard.core.types import AttitudeTarget, Reference, VehicleState
 from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
 from rasmc_offboard.onboard import exit_codes
 from rasmc_offboard.onboard.delay_predictor import DelayPredictor
+from rasmc_offboard.onboard.flight_log import read_flight_log
 
 MASS, G, DT = 1.5, 9.81, 0.02
 
@@ -121,6 +122,8 @@ def test_over_ardupilots_attitude_loop_ftrasmc_tracks_the_circle_closer_with_the
         assert code == exit_codes.DONE, result["outcome"]
         fits = [e for e in result["events"] if e.get("event") == "position_loop_fit"]
         assert fits and all((e["predicted_s"] > 0.0) == (name == "with") for e in fits)
+        logged = [s for s in read_flight_log(result["log"]).steps if "predicted" in s]
+        assert bool(logged) == (name == "with")  # x, y, vx, vy ahead and the unexplained acceleration, per step
         tracking[name] = result["phases"]["tracking"]
     assert tracking["with"]["pos_err_rms_m"] < 0.75 * tracking["without"]["pos_err_rms_m"], tracking
     assert tracking["with"]["pos_err_max_m"] < tracking["without"]["pos_err_max_m"], tracking

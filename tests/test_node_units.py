@@ -15,7 +15,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from rasmc_offboard.core import modes
 from rasmc_offboard.onboard.autopilot_client import decode_param
 from rasmc_offboard.onboard.flight_log import FlightLog, FlightLogError, read_flight_log
-from rasmc_offboard.onboard.fly import log_paths
+from rasmc_offboard.onboard.fly import open_flight_log
 from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
 from rasmc_offboard.onboard.setpoints import Setpoint
 from rasmc_offboard.onboard.telemetry import TelemetryFilter
@@ -137,10 +137,13 @@ def test_a_cut_flight_log_reads_up_to_its_last_whole_line(tmp_path: Path) -> Non
 def test_a_log_name_already_taken_is_never_reused(tmp_path: Path) -> None:
     now = time.time()
     taken = [tmp_path / f"{time.strftime('%Y%m%d-%H%M%S', time.localtime(now + k))}-hover.jsonl" for k in range(3)]
-    for path in taken:  # this second's name and the next two: the call below cannot miss them
+    for path in taken:  # this second's name and the next two: the calls below cannot miss them
         path.write_text("another flight\n")
-    first, tlog = log_paths(tmp_path, "hover")
-    second, _ = log_paths(tmp_path, "hover")
-    assert first not in taken and second not in taken and first != second
-    assert first.exists() and first.stem.endswith("-hover-2") and tlog == first.with_suffix(".tlog")
+    first = open_flight_log(tmp_path, "hover", {"scenario": "hover"})
+    second = open_flight_log(tmp_path, "hover", {"scenario": "hover"})
+    first.close()
+    second.close()
+    assert first.path not in taken and second.path not in taken and first.path != second.path
+    assert first.path.stem.endswith("-hover-2")
+    assert read_flight_log(first.path).header["scenario"] == "hover"  # created with its header
     assert all(path.read_text() == "another flight\n" for path in taken)

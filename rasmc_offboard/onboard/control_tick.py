@@ -99,6 +99,7 @@ class ControlTick:
         # With attitude setpoints: the state predicted over part of the autopilot's response, once it is known
         self.predictor = (DelayPredictor(profile.vehicle.mass_kg)
                           if setpoint == "attitude" and profile.node.attitude_prediction else None)
+        self.predicted: VehicleState | None = None  # what the position loop last flew on, if predicted
         self.last_thrust_norm = 0.0
         self.last_velocity: tuple[int, float] | None = None
         self.hover_at_start: float | None = None  # the hover-thrust estimate when control began
@@ -140,6 +141,7 @@ class ControlTick:
             self.ctrl.reset()
             if self.predictor is not None:
                 self.predictor.reset()
+                self.predicted = None
             self.last_position_ms = None
             self.hover_at_start = self.hover.hover
             self.log.event("control_start", 0.0, position=[state.x, state.y, state.z], origin=list(self.origin))
@@ -182,7 +184,8 @@ class ControlTick:
                 predictor.observe(tau, state)
                 self.ctrl.measure(tau, state)
                 ahead = self.reference(tau + predictor.horizon_s)
-                self.target_cmd = self.ctrl.position.update(tau, predictor.predict(tau, state), ahead)
+                self.predicted = predictor.predict(tau, state)
+                self.target_cmd = self.ctrl.position.update(tau, self.predicted, ahead)
             if predictor is not None:
                 predictor.commanded(tau, self.target_cmd)
             self.last_position_ms = self.now_ms
@@ -218,6 +221,9 @@ class ControlTick:
             "torques": [torques.roll, torques.pitch, torques.yaw], "estimates": self.ctrl.estimates(),
             "hover_thrust": self.hover.hover, "derate": derate,
         }
+        if self.predicted is not None and self.predictor is not None:  # x, y, vx, vy ahead; the unexplained accel
+            p = self.predicted
+            row["predicted"] = [p.x, p.y, p.vx, p.vy, *self.predictor.disturbance]
         return sp, row
 
     def proof_of_life(self, state: VehicleState | None, airborne: bool) -> Setpoint:

@@ -37,10 +37,12 @@ class FlightLog:
     """Append-only writer. ``clock`` is injectable so tests need not sleep."""
 
     def __init__(self, path: str | Path, header: dict[str, Any], *, flush_interval_s: float = 0.05,
-                 fsync_interval_s: float = 1.0, clock=time.monotonic) -> None:
+                 fsync_interval_s: float = 1.0, clock=time.monotonic, exclusive: bool = False) -> None:
+        """``exclusive``: ``FileExistsError`` if ``path`` exists, instead of replacing it."""
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file: TextIO | None = open(self.path, "w", encoding="utf-8", buffering=1 << 16)  # noqa: SIM115
+        self._file: TextIO | None = open(self.path, "x" if exclusive else "w", encoding="utf-8",  # noqa: SIM115
+                                         buffering=1 << 16)
         self._clock = clock
         self._flush_interval = flush_interval_s
         self._fsync_interval = fsync_interval_s

@@ -34,20 +34,21 @@ def _jitter(ticks: list[float], period_s: float) -> list[float]:
     return [abs((b - a) - period_s) for a, b in itertools.pairwise(ticks)]
 
 
-def log_paths(log_dir: Path, scenario: str) -> tuple[Path, Path]:
-    """``<stamp>-<scenario>.jsonl`` and ``.tlog``, the flight log's name reserved by creating it.
+def open_flight_log(log_dir: Path, scenario: str, header: dict[str, Any]) -> FlightLog:
+    """``<stamp>-<scenario>.jsonl``, created with its header written (the ``.tlog`` takes the same name).
 
     Two flights started in the same second into one directory (two ``sitl`` runs side by side) would
     otherwise write one file and each read back a mix, so a name already taken gets ``-2``, ``-3``, ...
+    Creating the file exclusively reserves the name; the header follows at once, as it always did, so
+    a reader never finds the file empty for longer than that.
     """
     stamp = time.strftime("%Y%m%d-%H%M%S")
     for n in itertools.count(1):
-        base = log_dir / (f"{stamp}-{scenario}" if n == 1 else f"{stamp}-{scenario}-{n}")
+        path = log_dir / (f"{stamp}-{scenario}.jsonl" if n == 1 else f"{stamp}-{scenario}-{n}.jsonl")
         try:
-            base.with_suffix(".jsonl").open("x").close()
+            return FlightLog(path, header, exclusive=True)
         except FileExistsError:
             continue
-        return base.with_suffix(".jsonl"), base.with_suffix(".tlog")
     raise AssertionError("unreachable")
 
 
@@ -148,17 +149,18 @@ async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | N
               "first_event_s": opts.scenario.first_event_s(), "duration_s": opts.scenario.duration_s}
     try:
         Path(opts.log_dir).mkdir(parents=True, exist_ok=True)
-        flight_log, tlog = log_paths(Path(opts.log_dir), opts.scenario.name)
+        log = open_flight_log(Path(opts.log_dir), opts.scenario.name, header)
     except OSError as exc:
         print(f"rasmc-offboard fly: --log-dir {opts.log_dir}: {exc.strerror}", file=sys.stderr)
         return None, exit_codes.REFUSED
+    flight_log, tlog = log.path, log.path.with_suffix(".tlog")
     try:
         link = await open_link(opts, str(tlog))
     except LinkError as exc:
-        flight_log.unlink(missing_ok=True)  # reserved, never written: no flight happened
+        log.close()
+        flight_log.unlink(missing_ok=True)  # a header and nothing else: no flight happened
         print(f"rasmc-offboard fly: {exc}", file=sys.stderr)
         return None, exit_codes.ERROR
-    log = FlightLog(flight_log, header)
     notifier = SystemdNotifier.from_environment()
     node = OffboardNode(opts, link, log, notifier)
     line = StatusLine(enabled=not quiet)
