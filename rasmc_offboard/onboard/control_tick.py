@@ -3,7 +3,7 @@
 Owns everything a step carries over to the next: the controller, the trajectory clock and the
 origin and heading it is flown relative to, the braking reference after the trajectory, the last
 position-loop target, the hover-thrust learning, the in-flight fit of the autopilot's attitude
-response and the prediction over its delay (``delay_predictor.py``). No sockets and no clock:
+response and the prediction over part of it (``delay_predictor.py``). No sockets and no clock:
 time is the telemetry's ``time_boot_ms``, and what a step decides goes back to the caller (the
 setpoint, the log row), so a step can be run and checked without a vehicle. The node calls, per
 tick in control: ``begin`` (the trajectory clock), ``brake`` after the end, ``position`` (its
@@ -281,7 +281,7 @@ class ControlTick:
         if self.setpoint_kind != "attitude":
             return
         fitted_s, predicted_s = response_s, 0.0
-        if self.predictor is not None:
+        if self.predictor is not None and response_s > 0.0:
             predicted_s = PREDICTED_SHARE * response_s
             self.predictor.horizon_s = predicted_s
             fitted_s = FITTED_SHARE * response_s
