@@ -110,7 +110,7 @@ def test_ftrasmc_limits_only_its_horizontal_observers(profile: str) -> None:
 
 
 def test_over_ardupilots_attitude_loop_ftrasmc_tracks_the_circle_closer_with_the_prediction(tmp_path: Path) -> None:
-    """Measured on the bridge: 0.048 / 0.023 m (max / RMS) without, 0.037 / 0.012 with; on real ArduCopter
+    """Measured on the bridge: 0.048 / 0.023 m (max / RMS) without, 0.031 / 0.014 with; on real ArduCopter
     0.035 / 0.022 and 0.031 / 0.019 (docs/real-sitl-results.md)."""
     on = tmp_path / "on.yaml"
     on.write_text("base: f450\nname: f450_prediction\nnode: {attitude_prediction: true}\n")
