@@ -317,6 +317,7 @@ class F450Plant:
                             math.sin(0.5 * yaw), 0.0, 0.0, 0.0, hover, hover, hover, hover])
         self._effects = np.array([[self._mix[3], 0.0, 1.0, self._k[27]]] * 4)  # healthy
         self._lumped_max = np.zeros(6)
+        self._truth: VehicleState | None = None
 
     def thrust_max_n(self) -> float:
         return 4.0 * self.mixer.thrust_max_n
@@ -330,8 +331,13 @@ class F450Plant:
         return tuple(self._s[13:17].tolist())  # type: ignore[return-value]
 
     def true_state(self) -> VehicleState:
-        s = self._s.tolist()
-        return VehicleState(s[0], s[1], s[2], s[3], s[4], s[5], *euler_from_quat(s[6:10]), s[10], s[11], s[12])
+        """Built once per state (the bridge asks up to five times per tick; only ``reset`` and ``advance``
+        change it)."""
+        if self._truth is None:
+            s = self._s.tolist()
+            self._truth = VehicleState(s[0], s[1], s[2], s[3], s[4], s[5], *euler_from_quat(s[6:10]),
+                                       s[10], s[11], s[12])
+        return self._truth
 
     def measured_state(self) -> VehicleState:
         truth = self.true_state()
@@ -384,3 +390,4 @@ class F450Plant:
                  self._winds(steps), self._effects, self._lumped_max)
         self._steps += steps
         self.t = self._steps * self.dt
+        self._truth = None

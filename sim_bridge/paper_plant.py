@@ -136,6 +136,7 @@ class PaperPlant:
         self._p = np.array([params.mass_kg, *params.inertia_kgm2, *params.drag_translational_ns_m,
                             *params.drag_rotational_nms_rad, params.gravity_mps2])
         self._s = np.zeros(12)
+        self._truth: VehicleState | None = None
         self._steps = 0  # time is steps * dt, so it does not drift over a long run
         self._applied = np.zeros(4)
         self._accel = np.zeros(6)
@@ -154,6 +155,7 @@ class PaperPlant:
 
     def reset(self, position: tuple[float, float, float] = (0.0, 0.0, 0.0), yaw: float = 0.0) -> None:
         self._s = np.array([*position, 0.0, 0.0, 0.0, 0.0, 0.0, yaw, 0.0, 0.0, 0.0])
+        self._truth = None
         self._steps = 0
         self._applied[:] = 0.0
         self._lumped_max[:] = 0.0
@@ -162,11 +164,15 @@ class PaperPlant:
         return math.inf
 
     def true_state(self) -> VehicleState:
-        return VehicleState(*self._s.tolist())
+        """Built once per state (the bridge asks up to five times per tick; only ``reset`` and ``advance``
+        change it)."""
+        if self._truth is None:
+            self._truth = VehicleState(*self._s.tolist())
+        return self._truth
 
     def measured_state(self) -> VehicleState:
         if self._noise_sigma is None:
-            return VehicleState(*self._s.tolist())
+            return self.true_state()
         return VehicleState(*(self._s + self._rng.standard_normal(12) * self._noise_sigma).tolist())
 
     def applied_input(self) -> ControlInput:
@@ -186,3 +192,4 @@ class PaperPlant:
                  math.nan if origin is None else origin, self._dist, self._faults, self._applied, self._accel,
                  self._lumped_max)
         self._steps += steps
+        self._truth = None

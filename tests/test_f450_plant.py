@@ -410,3 +410,18 @@ def test_the_compiled_plant_matches_the_pure_python_one(scn: Scenario | None, or
     if scn is not None and origin_at is not None:
         assert truth_p["sigma_x"] > 0.1  # the faults, disturbances and wind really acted
     assert compiled.true_state().as_tuple() == pytest.approx(python.true_state().as_tuple(), abs=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["f450", "paper"])
+def test_the_reported_state_follows_every_step_and_reset(kind: str) -> None:
+    """The true state is built once per state and reused (the bridge asks for it up to five times a
+    tick): a step or a reset must never leave the old one behind."""
+    plant = make_plant(kind, load_profile("paper_tuned" if kind == "paper" else "f450"), scenario())
+    plant.reset((1.0, 2.0, 0.0))
+    first = plant.true_state()
+    assert plant.measured_state() == first and (first.x, first.y, first.z) == (1.0, 2.0, 0.0)
+    plant.advance(ZERO, 10)  # falls
+    fallen = plant.true_state()
+    assert fallen.z < 0.0 and fallen.vz < 0.0 and fallen != first
+    plant.reset((3.0, 0.0, 5.0))
+    assert (plant.true_state().x, plant.true_state().z, plant.true_state().vz) == (3.0, 5.0, 0.0)

@@ -21,7 +21,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard.lab.experiment import prepare, simulate
-from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
+from rasmc_offboard.lab.sitl import SitlOptions, one_core, run_sitl
 from rasmc_offboard.onboard import exit_codes
 from rasmc_offboard.onboard.flight_log import FlightLogError, read_flight_log
 from rasmc_offboard.onboard.node import LOCKSTEP_MONITOR_HZ
@@ -48,6 +48,7 @@ def test_paper_helix_over_mavlink_matches_the_offline_run(tmp_path: Path) -> Non
                                       "offboard_requests_after_override": 0}
     assert flown["link"]["lockstep"] and flown["link"]["nonfinite_setpoints_blocked"] == 0
     assert Path(flown["logs"]["tlog"]).stat().st_size > 0
+    assert flown["cpu"] is None or flown["cpu"] in os.sched_getaffinity(0)
     # The landing is watched at the monitor rate (docs/lockstep.md), and no tick is lost in the switch.
     lock = flown["bridge"]["lockstep"]
     # every tick answered, but perhaps the last: the node may detach before it comes
@@ -59,6 +60,17 @@ def test_paper_helix_over_mavlink_matches_the_offline_run(tmp_path: Path) -> Non
     assert landing_s > 10.0, flown["bridge"]["events"]
     at_full_rate = sim_s * 200.0
     assert lock["ticks"] < at_full_rate - landing_s * (200.0 - LOCKSTEP_MONITOR_HZ) * 0.9, (lock, sim_s, landing_s)
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="CPU affinity is Linux's")
+def test_lockstep_runs_node_and_bridge_on_one_core_and_gives_the_affinity_back() -> None:
+    before = os.sched_getaffinity(0)
+    with one_core() as core:
+        assert core in before and os.sched_getaffinity(0) == {core}
+        child = subprocess.run([sys.executable, "-c", "import os; print(sorted(os.sched_getaffinity(0)))"],
+                               capture_output=True, text=True, check=True)
+        assert child.stdout.strip() == f"[{core}]"  # the bridge, started here, shares it
+    assert os.sched_getaffinity(0) == before
 
 
 def test_attitude_setpoints_fly_through_the_autopilots_inner_loop(tmp_path: Path) -> None:

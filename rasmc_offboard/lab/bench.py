@@ -6,8 +6,11 @@
 - ``offline_rtf``: paper_helix with RASMC at 1 kHz physics, simulated seconds per wall second.
 - ``sitl_lockstep_rtf``: paper_helix flown by ``rasmc-offboard sitl`` (bridge subprocess in lockstep,
   the node over MAVLink, profile paper_tuned): the simulated seconds the bridge advanced (takeoff,
-  scenario, landing; its status JSON) over the wall time of the whole command, bridge start to stop.
-  Measured in the same invocation as ``offline_rtf``, so the two can be compared.
+  scenario, landing; its status JSON) over the wall time of the whole command, bridge start to the
+  report read back (``run_sitl``'s ``wall_s``; the CLI's imports and figures are outside it). The
+  median of three flights (``--quick``: one), each in ``details``: node and bridge share one core
+  (``sitl.one_core``), and one flight on this VM varies by a quarter. Measured in the same invocation as
+  ``offline_rtf``, so the two can be compared.
 - ``sitl_lockstep_rtf_f450``: the same for motor_loss_30 on the F450 plant (profile f450).
 - ``latency_ms``: p50/p99 of the node's telemetry-in to setpoint-out time (``link.latency_ms``) in a
   realtime SITL flight of paper_helix, flown by FT-RASMC (``realtime_latency_ms``).
@@ -219,12 +222,18 @@ def _sitl(realtime: bool, instance: int, out_dir: Path, scenario: str = "paper_h
 
 
 def sitl_lockstep(instance: int = DEFAULT_INSTANCE_BASE, scenario: str = "paper_helix",
-                  config: str = SITL_PROFILE) -> dict[str, float]:
-    """Simulated seconds of the whole lockstep ``sitl`` flight over its wall time (module docstring)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        result = _sitl(False, instance, Path(tmp), scenario, config)
-    sim_s, wall_s = result["bridge"]["sim_time_s"], result["wall_s"]
-    return {"rtf": sim_s / wall_s, "sim_s": sim_s, "wall_s": wall_s, "scenario": scenario}
+                  config: str = SITL_PROFILE, flights: int = 3) -> dict[str, Any]:
+    """Simulated seconds of the whole lockstep ``sitl`` flight over its wall time (module docstring):
+    the median of ``flights`` flights, each of which is listed (one flight on this VM varied 3.9-5.1 s)."""
+    each = []
+    for _ in range(flights):
+        with tempfile.TemporaryDirectory() as tmp:
+            result = _sitl(False, instance, Path(tmp), scenario, config)
+        each.append({"rtf": result["bridge"]["sim_time_s"] / result["wall_s"], "sim_s": result["bridge"]["sim_time_s"],
+                     "wall_s": result["wall_s"], "cpu": result["cpu"],
+                     "lockstep_timeouts": result["bridge"]["lockstep"]["timeouts"]})
+    middle = sorted(each, key=lambda f: f["rtf"])[len(each) // 2]
+    return {**middle, "scenario": scenario, "flights": each}
 
 
 def realtime_latency_ms(instance: int = DEFAULT_INSTANCE_BASE + 2) -> dict[str, float]:
@@ -367,11 +376,12 @@ def run_benchmarks(quick: bool = False, skip: tuple[str, ...] = (),
     section("offline", "offline_rtf", lambda: offline_rtf(repeats=1 if quick else 3))
 
     def lockstep() -> float:
-        details["sitl_lockstep"] = sitl_lockstep(instance_base)
+        details["sitl_lockstep"] = sitl_lockstep(instance_base, flights=1 if quick else 3)
         return details["sitl_lockstep"]["rtf"]
 
     def lockstep_f450() -> float:
-        details["sitl_lockstep_f450"] = sitl_lockstep(instance_base + 1, "motor_loss_30", "f450")
+        details["sitl_lockstep_f450"] = sitl_lockstep(instance_base + 1, "motor_loss_30", "f450",
+                                                      flights=1 if quick else 3)
         return details["sitl_lockstep_f450"]["rtf"]
 
     def latency() -> dict[str, float]:

@@ -10,10 +10,13 @@ the bridge reports crashed exits ``CRASHED`` whatever the node thought of its fl
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -61,6 +64,36 @@ class SitlOptions:
     autopilot: str = "px4"
     out_dir: Path = Path("out/sitl")
     backend: str = "pymavlink"
+
+
+def _current_cpu() -> int | None:
+    """The core the scheduler has this process on now (field 39 of ``/proc/self/stat``); None elsewhere."""
+    try:
+        stat = Path("/proc/self/stat").read_text()
+        return int(stat.rsplit(")", 1)[1].split()[36])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+@contextmanager
+def one_core() -> Iterator[int | None]:
+    """This process, and the bridge it starts, on the one core it is on now; the affinity back after.
+
+    Lockstep is a ping-pong: the node and the bridge never compute at once. On one core each
+    hand-over is a plain task switch; on two, each wakes a sleeping core, which on a virtual machine
+    costs an exit to the hypervisor. Measured here (2 vCPUs, paper_helix, 2 runs each): 4.0-4.6 s wall
+    against 4.8-5.2 s, system time halved. Taking the core we are on lets the scheduler place two runs
+    side by side apart. Yields the core, or None where affinity cannot be set (not Linux)."""
+    core = _current_cpu() if hasattr(os, "sched_setaffinity") else None
+    before = os.sched_getaffinity(0) if core is not None else set()
+    if core is None or core not in before:
+        yield None
+        return
+    os.sched_setaffinity(0, {core})
+    try:
+        yield core
+    finally:
+        os.sched_setaffinity(0, before)
 
 
 def bridge_command(opts: SitlOptions, plant: str, config: Path, status: Path) -> list[str]:
@@ -125,27 +158,28 @@ def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int
     status_path.unlink(missing_ok=True)
     bridge_log_path = out / f"bridge-{opts.instance}.log"
     bridge_log = open(bridge_log_path, "wb")  # noqa: SIM115
-    # Its own session: a Ctrl-C at the terminal reaches the node, which hands back, and then we stop the bridge.
-    proc = subprocess.Popen(bridge_command(opts, plant, config, status_path), stdout=bridge_log,
-                            stderr=subprocess.STDOUT, start_new_session=True)
-    started = time.monotonic()
-    summary = None
-    try:
-        _wait_ready(proc, bridge_log_path)
-        fly_opts = FlyOptions(url=f"udpin://127.0.0.1:{API_PORT_BASE + opts.instance}", profile=profile,
-                              scenario=scenario, controller=opts.controller, autopilot=opts.autopilot,
-                              setpoint=opts.setpoint, log_dir=out / "logs", auto=True, backend=opts.backend)
-        summary, code = run_fly(fly_opts, quiet=quiet)
-    finally:
-        _stop(proc)
-        bridge_log.close()
+    with one_core() if not opts.realtime else nullcontext() as core:
+        # Its own session: a Ctrl-C at the terminal reaches the node, which hands back, then we stop the bridge.
+        proc = subprocess.Popen(bridge_command(opts, plant, config, status_path), stdout=bridge_log,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+        started = time.monotonic()
+        summary = None
+        try:
+            _wait_ready(proc, bridge_log_path)
+            fly_opts = FlyOptions(url=f"udpin://127.0.0.1:{API_PORT_BASE + opts.instance}", profile=profile,
+                                  scenario=scenario, controller=opts.controller, autopilot=opts.autopilot,
+                                  setpoint=opts.setpoint, log_dir=out / "logs", auto=True, backend=opts.backend)
+            summary, code = run_fly(fly_opts, quiet=quiet)
+        finally:
+            _stop(proc)
+            bridge_log.close()
     if summary is None:
         raise SitlError(_bridge_failure(proc, bridge_log_path))
     status = json.loads(status_path.read_text()) if status_path.exists() else {}
     result, _, _ = build_report(summary["logs"]["flight_log"])
     result.update({"wall_s": time.monotonic() - started, "scenario": scenario.name, "controller": opts.controller,
                    "plant": plant, "profile": profile.name, "setpoint": opts.setpoint, "lockstep": not opts.realtime,
-                   "backend": opts.backend})
+                   "backend": opts.backend, "cpu": core})
     for key in ("link", "failsafe", "pilot_override", "logs", "outcome", "hover_thrust"):
         result[key] = summary[key]
     result["vehicle_final"] = vehicle_final(status)

@@ -79,7 +79,7 @@ from rasmc_offboard.onboard.telemetry import TelemetryFilter
 
 LOCKSTEP_COMMAND = 31010  # MAV_CMD_USER_1, see docs/lockstep.md
 LOCKSTEP_IDLE = 2.0  # its param1 for "tick answered, no setpoint" (docs/lockstep.md)
-LOCKSTEP_MONITOR_HZ = 25.0  # the tick rate once the node hands back and only watches the landing
+LOCKSTEP_MONITOR_HZ = 10.0  # the tick rate once the node hands back and only watches the landing
 LOCKSTEP_TELEMETRY_TIMEOUT_S = 2.0
 HEARTBEAT_PERIOD_S = 1.0
 MAV_TYPE_ONBOARD_CONTROLLER = 18
