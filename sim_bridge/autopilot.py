@@ -195,11 +195,10 @@ class Autopilot:
         self._climb_integral = 0.0
         self._stale_hold = False
         self.state = plant.measured_state()
-        # Mode, arming or another event since the link last looked: an extra HEARTBEAT. ArduCopter sends
-        # one on a mode change (Copter::set_mode); PX4's is a 1 Hz stream (SIH showed OFFBOARD 0.5-0.7 s
-        # after the ACK), but with that modelled RASMC's torque-saturated paper_helix start crashed in
-        # real time 3 of 3 (README, "HEARTBEAT timing"), so the bridge still sends one for both.
-        self.changed = False
+        # A mode change since the link last looked: an extra HEARTBEAT, as ArduCopter sends one
+        # (Copter::set_mode, mode.cpp). PX4 sends none: its HEARTBEAT is a constant 1 Hz stream
+        # (mavlink_main.cpp, streams/HEARTBEAT.hpp; SIH showed OFFBOARD 0.5-0.7 s after the ACK).
+        self.mode_beat_due = False
         self._clock_on_heartbeat = False  # in the companion's mode, not yet shown in a HEARTBEAT
         self.statustexts: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) for the bridge to send
         self._rtl_phase = "idle"  # PX4 Return: climb, move, descend, hold, land, idle
@@ -243,7 +242,6 @@ class Autopilot:
 
     def _event(self, text: str) -> None:
         self.counters.events.append(f"{self.t:.3f} {text}")
-        self.changed = True
 
     def _enter(self, mode: Mode, why: str) -> None:
         if mode.name == self.mode.name and self.activity == mode.behaviour:
@@ -259,6 +257,7 @@ class Autopilot:
         if mode.behaviour == Behaviour.RETURN:
             self._start_return(st)
         self._clock_on_heartbeat = mode.name == self.personality.companion_mode
+        self.mode_beat_due = not self.personality.is_px4
         self._event(f"mode {mode.name} ({why})")
 
     def _px4_stop_point(self, st: VehicleState) -> Reference:
@@ -410,6 +409,15 @@ class Autopilot:
         self.setpoint = sp
         self.setpoint_t = now
         self.counters.setpoints += 1
+        if sp is not None and sp.kind == "torque":
+            self._mix_now(sp)
+
+    def _mix_now(self, sp: Setpoint) -> None:
+        """PX4 1.13 mixes SET_ACTUATOR_CONTROL_TARGET as it arrives (the receiver publishes
+        ``actuator_controls_0``, which drives the mixer), not at its attitude loop's next tick, so the
+        rotors take it now. Attitude and rate setpoints still wait for the inner loop, as on PX4."""
+        if self.armed and self.activity == Behaviour.OFFBOARD:
+            self.u = self._mix_faults(self._fly_setpoint(self.t, self.state, sp))
 
     # --- one inner-loop tick -------------------------------------------------------------
 

@@ -199,8 +199,8 @@ class Bridge:
         if step % self.inner_steps == 0:
             ap.tick()
         self._streams_due(step)
-        if ap.changed:
-            ap.changed = False
+        if ap.mode_beat_due:
+            ap.mode_beat_due = False
             for ep in self.endpoints:
                 self._send(ep, self.telemetry.heartbeat())
         self._send_statustexts()

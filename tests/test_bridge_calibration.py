@@ -143,12 +143,12 @@ def test_ardupilot_shaping_and_boost_follow_their_parameters() -> None:
 
 
 @pytest.mark.parametrize(("autopilot", "instance"), [("px4", 371), ("ardupilot", 372)])
-def test_a_mode_change_shows_in_the_next_heartbeat_and_starts_the_scenario_clock(
+def test_a_mode_change_shows_when_each_autopilot_sends_its_heartbeat_and_starts_the_scenario_clock(
         autopilot: str, instance: int, tmp_path: Path) -> None:
-    """ArduCopter sends a HEARTBEAT at once on a mode change (Copter::set_mode), and so does the bridge for
-    both personalities. Real PX4's is a 1 Hz stream (SIH: 0.5-0.7 s to show OFFBOARD), a known difference:
-    with it modelled, RASMC's saturated paper_helix start crashed in real time (README, "HEARTBEAT
-    timing"). The scenario clock starts on the HEARTBEAT that shows the companion's mode."""
+    """ArduCopter sends a HEARTBEAT at once on a mode change (Copter::set_mode), so GUIDED shows at the next
+    tick; PX4's HEARTBEAT is a constant 1 Hz stream (streams/HEARTBEAT.hpp; SIH showed OFFBOARD 0.5-0.7 s
+    after the ACK), so OFFBOARD shows up to a second later. The scenario clock starts on the HEARTBEAT
+    that shows the companion's mode."""
     status = tmp_path / "status.json"
     args = ["--instance", str(instance), "--lockstep", "--lockstep-timeout", "5", "--no-gcs", "--plant", "f450",
             "--autopilot", autopilot, "--status-json", str(status)]
@@ -172,7 +172,11 @@ def test_a_mode_change_shows_in_the_next_heartbeat_and_starts_the_scenario_clock
             level(shown)
         finally:
             c.close()
-    assert shown.time_boot_ms - asked_ms <= 10, (asked_ms, shown.time_boot_ms)  # the next tick
+    delay_ms = shown.time_boot_ms - asked_ms
+    if autopilot == "px4":
+        assert 10 < delay_ms <= 1010, (asked_ms, shown.time_boot_ms)  # the next beat of the 1 Hz stream
+    else:
+        assert delay_ms <= 10, (asked_ms, shown.time_boot_ms)  # the next tick
     if autopilot == "px4":
         events = json.loads(status.read_text())["events"]
         (origin,) = [e for e in events if "scenario time 0" in e]

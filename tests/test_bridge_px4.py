@@ -248,3 +248,36 @@ def test_hold_at_speed_brakes_to_where_px4_projects_the_stop(tmp_path: Path) -> 
     assert 0.9 * projected <= travelled <= 1.3 * projected, (speed, projected, travelled)
     assert max(north) - travelled < 0.15 * projected, "it flew past the stop point and back"
     assert math.hypot(*tick.velocity_ned[:2]) < 0.1
+
+
+def test_a_torque_setpoint_acts_when_it_arrives_not_at_the_next_attitude_tick(tmp_path: Path) -> None:
+    """PX4 1.13 mixes SET_ACTUATOR_CONTROL_TARGET as it arrives (``actuator_controls_0`` drives the mixer).
+    Ticks of 5 ms against the bridge's 4 ms attitude loop: a thrust step answered at a tick 3 ms before
+    that loop's next run changes the climb over the first tick as much as over the second (applied at
+    the loop's next run instead, the first would get 2 of its 5 ms)."""
+    rate_hz = 200.0
+    with lockstep_bridge(375, tmp_path, "--px4-version", "1.13") as (c, _):
+        tick = c.takeoff(rate_hz)
+        hover = c.param("MPC_THR_HOVER")
+
+        def thrust(value: float):
+            return lambda t: c.mav.set_actuator_control_target_send(t.time_boot_ms * 1000, 0, 1, 1,
+                                                                    [0.0, 0.0, 0.0, value, 0.0, 0.0, 0.0, 0.0])
+
+        tick = c.fly(tick, 1.2, thrust(hover), rate_hz)
+        tick = c.next_tick()
+        assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ACCEPTED
+        tick = c.fly_until_mode(tick, OFFBOARD, thrust(hover), rate_hz)
+        tick = c.fly(tick, 0.3, thrust(hover), rate_hz)  # answered
+        tick = c.next_tick()
+        while tick.time_boot_ms % 4 != 1:
+            thrust(hover)(tick)
+            tick = c.next_tick()
+        climb = [tick.velocity_ned[2]]
+        for _ in range(2):
+            thrust(hover + 0.2)(tick)
+            tick = c.next_tick()
+            climb.append(tick.velocity_ned[2])
+        thrust(hover)(tick)
+    first, second = climb[1] - climb[0], climb[2] - climb[1]
+    assert second < -1e-3 and first == pytest.approx(second, rel=0.05), climb

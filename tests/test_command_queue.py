@@ -244,6 +244,26 @@ def test_the_hand_back_stops_asking_when_someone_else_picks_a_mode() -> None:
     assert asked >= 1 and later == asked  # it asked, then yielded: not one request after the pilot's choice
 
 
+def test_the_hand_back_does_not_yield_to_a_stale_beat_of_the_nodes_own_takeoff() -> None:
+    """PX4's HEARTBEAT is a 1 Hz stream: the node asks for Hold during its own takeoff, and the first beat
+    after the request was sent before PX4 saw it, still showing AUTO.TAKEOFF (the node's status still
+    said Hold). That is not someone else's choice: the node waits for a beat after the ACK."""
+    async def run() -> tuple[bool, str]:
+        async with vehicle(lambda msg, seen: []) as (client, autopilot):
+            autopilot.policy = lambda msg, seen: ([autopilot.heartbeat("AUTO.TAKEOFF", True)] if seen == 0 else []) \
+                + [ack(msg)]
+            autopilot.send(autopilot.heartbeat("AUTO.LOITER", True))
+            await asyncio.sleep(0.1)
+            client.set_off.add("AUTO.TAKEOFF")  # the mission's NAV_TAKEOFF
+            asking = asyncio.ensure_future(set_mode_confirmed(client, "AUTO.LOITER", timeout_s=2.0, retry_s=0.25,
+                                                              yield_to_others=True))
+            await asyncio.sleep(0.4)
+            autopilot.send(autopilot.heartbeat("AUTO.LOITER", True))  # the next beat: PX4 took the request
+            return await asking, client.status.mode
+
+    assert asyncio.run(run()) == (True, "AUTO.LOITER")
+
+
 def test_without_yielding_a_mission_step_rides_through_the_autopilots_own_mode_changes() -> None:
     async def run() -> bool:
         async with vehicle(lambda msg, seen: []) as (client, autopilot):

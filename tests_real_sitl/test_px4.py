@@ -134,6 +134,27 @@ def test_sigterm_hands_back_and_exits_cleanly(px4, tmp_path: Path) -> None:
         node.stop()
 
 
+def test_sigterm_during_the_auto_takeoff_hands_back_to_hold(px4, tmp_path: Path) -> None:
+    """The node's own takeoff is climbing when it is stopped: it asks for Hold and waits for a HEARTBEAT
+    that shows it, not taking a beat PX4 sent before the request (still AUTO.TAKEOFF, a mode the node set
+    off itself) for someone else's choice."""
+    sitl, pilot = px4
+    pilot.wait("local position", lambda: pilot.position is not None, 60.0)
+    time.sleep(10.0)  # ready to arm about 15 s after boot
+    node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, "px4_auto_stop", "hover", 20.0), "--auto",
+                controller=CONTROLLER)
+    try:
+        pilot.wait("the node's takeoff", lambda: pilot.mode == "AUTO.TAKEOFF", 60.0)
+        node.terminate()
+        assert node.wait(15.0) == 128 + signal.SIGTERM, node.summary
+        pilot.wait("Hold after SIGTERM", lambda: pilot.mode == "AUTO.LOITER", 10.0)
+        (handed,) = node.events("handed_back")
+        assert handed["mode"] == "AUTO.LOITER" and "asked" not in handed, handed
+        assert pilot.armed and node.events("disarmed") == []  # never a disarm mid-takeoff
+    finally:
+        node.stop()
+
+
 @pytest.mark.parametrize("kind", ["hover", "circle"])
 def test_auto_flies_at_the_scenario_height(px4, tmp_path: Path, kind: str) -> None:
     sitl, pilot = px4

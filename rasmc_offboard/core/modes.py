@@ -77,6 +77,11 @@ def takeoff_mode(autopilot: str) -> str | None:
     return None if autopilot == "px4" else "GUIDED"
 
 
+def takeoff_shows(autopilot: str) -> str:
+    """The mode the HEARTBEAT shows while the autopilot's own takeoff (NAV_TAKEOFF) climbs."""
+    return "AUTO.TAKEOFF" if autopilot == "px4" else "GUIDED"
+
+
 def hold_mode(autopilot: str) -> str:
     return "AUTO.LOITER" if autopilot == "px4" else "LOITER"
 

@@ -5,17 +5,22 @@ the same functions the named commands call: ``compare`` (``experiment.prepare``/
 shipped scenario that can be flown offline, ``sitl`` (``run_sitl``, instances 83-84) on the two that
 need the node and the bridge and (instances 85-86, two at a time) on the benchmark scenarios in every setpoint
 mode, the disturbance-rejection sweep defined here, ``campaign``
-(``campaign_cli.campaign_command``) and ``bench`` (``run_benchmarks``). Offline runs, campaigns and
+(``campaign_cli.campaign_command``) and ``rasmc-offboard bench`` (in a process of its own, as a user runs
+it: in this one, which by then holds every earlier section's results, its lockstep SITL measured 6.8x against
+9.4-10.4x standalone on 2026-12-21). Offline runs, campaigns and
 lockstep SITL are deterministic (fixed seeds); realtime SITL and timings vary within their noise.
 ``--quick`` (small campaigns, quick bench) is for checking this generator, never for the committed doc.
-``--only rotorpy`` regenerates the rotorpy section (``results_rotorpy``) alone, in the existing document.
+``--only rotorpy`` regenerates the rotorpy section (``results_rotorpy``) alone, in the existing document;
+``--only speed`` the speed section.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import platform
+import subprocess
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
@@ -478,11 +483,11 @@ def _campaign_wall(value: float | None, detail: dict[str, Any] | None) -> str:
     return _f(value, 1, " s")
 
 
-def speed_section(m: Measured) -> list[str]:
-    b, d = m.bench, m.bench.get("details", {})
+def speed_section(bench: dict[str, Any]) -> list[str]:
+    b, d = bench, bench.get("details", {})
     machine = b["machine"]
     lines = ["## Speed", "",
-             "`rasmc-offboard bench --json out/bench.json` (called in-process; timings vary from run to run). "
+             "`rasmc-offboard bench --json out/bench.json` (its own process; timings vary from run to run). "
              f"Machine: Python {machine['python']}, {machine['processor']}, {machine['cpus']} CPUs.", "",
              "| figure | value | what |", "|---|---|---|"]
     for name, us in (b["controller_step_us"] or {}).items():
@@ -494,7 +499,13 @@ def speed_section(m: Measured) -> list[str]:
     rows = [("offline_rtf", _f(b["offline_rtf"], 1, "x"), "paper_helix offline, simulated / wall seconds"),
             ("sitl_lockstep_rtf", _f(b["sitl_lockstep_rtf"], 1, "x"),
              "paper_helix via `sitl` in lockstep: bridge sim time / wall time of the whole command"
-             + (f" ({lockstep['sim_s']:.1f} s in {lockstep['wall_s']:.1f} s)" if lockstep else "")),
+             + (f" ({lockstep['sim_s']:.1f} s in {lockstep['wall_s']:.1f} s" if lockstep else "")
+             + (", the median of " + " / ".join(f"{f['rtf']:.1f}x" for f in lockstep["flights"])
+                if lockstep and "flights" in lockstep else "") + (")" if lockstep else "")),
+            ("sitl_lockstep_rtf_f450", _f(b.get("sitl_lockstep_rtf_f450"), 1, "x"),
+             "motor_loss_30 on the F450 plant, the same way"
+             + (" (the median of " + " / ".join(f"{f['rtf']:.1f}x" for f in d["sitl_lockstep_f450"]["flights"]) + ")"
+                if "flights" in d.get("sitl_lockstep_f450", {}) else "")),
             ("latency_ms", f"p50 {_f(latency.get('p50'), 3)}, p99 {_f(latency.get('p99'), 3)} ms",
              "node: telemetry in to setpoint out, realtime SITL of paper_helix flown by FT-RASMC"),
             ("campaign_1000_wall_s", _campaign_wall(b["campaign_1000_wall_s"], d.get("campaign")),
@@ -522,7 +533,6 @@ def speed_section(m: Measured) -> list[str]:
 
 def measure(quick: bool, figures: Path) -> Measured:
     from rasmc_offboard.cli import build_parser
-    from rasmc_offboard.lab.bench import run_benchmarks
 
     def log(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
@@ -562,8 +572,17 @@ def measure(quick: bool, figures: Path) -> Measured:
         campaigns.append((command, {**out.data["campaign"], "text": out.text, "results": out.data["results"]},
                           f"{figures.name}/{path.name}"))
     rotorpy = results_rotorpy.measure(quick, log)
-    log("results: bench")
-    return Measured(setups, sweeps, sitl, bridge, campaigns, rotorpy, run_benchmarks(quick=quick, log=log))
+    return Measured(setups, sweeps, sitl, bridge, campaigns, rotorpy, measure_bench(quick, log))
+
+
+def measure_bench(quick: bool, log: Callable[[str], None]) -> dict[str, Any]:
+    """``rasmc-offboard bench --json`` in a process of its own (module docstring), its JSON."""
+    log("results: rasmc-offboard bench" + (" --quick" if quick else ""))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.json"
+        subprocess.run([sys.executable, "-m", "rasmc_offboard.cli", "bench", "--json", str(path),
+                        *(["--quick"] if quick else [])], check=True, stdout=subprocess.DEVNULL)
+        return json.loads(path.read_text())
 
 
 def render(m: Measured, quick: bool) -> str:
@@ -577,7 +596,7 @@ def render(m: Measured, quick: bool) -> str:
         lines += ["**QUICK RUN (`--quick`): small campaigns and a quick bench, for checking the generator. These are "
                   "not the numbers to commit.**", ""]
     lines += (claims_section(m) + comparison_section(m) + bridge_section(m) + sweep_section(m) + campaign_section(m)
-              + results_rotorpy.section(m.rotorpy) + speed_section(m))
+              + results_rotorpy.section(m.rotorpy) + speed_section(m.bench))
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -586,7 +605,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/results.md", help="the document (figures go beside it, in results/)")
     parser.add_argument("--quick", action="store_true", help="small campaigns and a quick bench (not for committing)")
-    parser.add_argument("--only", choices=("rotorpy",),
+    parser.add_argument("--only", choices=("rotorpy", "speed"),
                         help="regenerate this one section of the existing document, in place")
     args = parser.parse_args(argv)
     out = Path(args.out)
@@ -594,6 +613,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         measured_rotorpy = results_rotorpy.measure(args.quick, lambda line: print(line, file=sys.stderr, flush=True))
         out.write_text(results_rotorpy.replace_section(out.read_text(), results_rotorpy.section(measured_rotorpy)))
         print(f"wrote {out} (section {results_rotorpy.HEADING[3:]})")
+        return 0
+    if args.only == "speed":
+        head = out.read_text().split("\n## Speed", 1)[0]
+        speed = speed_section(measure_bench(args.quick, lambda line: print(line, file=sys.stderr, flush=True)))
+        out.write_text(head.rstrip() + "\n\n" + "\n".join(speed).rstrip() + "\n")
+        print(f"wrote {out} (section Speed)")
         return 0
     measured = measure(args.quick, out.parent / "results")
     out.write_text(render(measured, args.quick))

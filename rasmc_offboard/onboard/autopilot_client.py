@@ -47,6 +47,8 @@ class VehicleStatus:
     home_altitude_m: float | None = None  # HOME_POSITION altitude, AMSL (PX4's NAV_TAKEOFF param7 is AMSL)
     flight_sw_version: int | None = None  # AUTOPILOT_VERSION: major << 24 | minor << 16 | patch << 8 | type
     last_ack: dict[int, int] = field(default_factory=dict)  # command -> the latest MAV_RESULT seen
+    acks: dict[int, int] = field(default_factory=dict)  # command -> how many ACKs came
+    beats_at_ack: dict[int, int] = field(default_factory=dict)  # command -> ``heartbeats`` when its last ACK came
 
     @property
     def version(self) -> tuple[int, int, int] | None:
@@ -85,6 +87,7 @@ class AutopilotClient:
         self._acks: dict[int, asyncio.Future[int]] = {}
         self._params: dict[str, asyncio.Future[float]] = {}
         self.first_heartbeat: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+        self.set_off: set[str] = set()  # modes the node asked for or set off (its takeoff) in this flight
 
     # --- incoming ---------------------------------------------------------------------------
 
@@ -94,7 +97,10 @@ class AutopilotClient:
         if kind == "HEARTBEAT":
             return self._heartbeat(msg)
         if kind == "COMMAND_ACK":
-            self.status.last_ack[msg.command] = msg.result
+            status = self.status
+            status.last_ack[msg.command] = msg.result
+            status.acks[msg.command] = status.acks.get(msg.command, 0) + 1
+            status.beats_at_ack[msg.command] = status.heartbeats
             future = self._acks.get(msg.command)
             if future is not None and not future.done() and msg.result != 5:  # IN_PROGRESS: keep waiting
                 future.set_result(msg.result)
@@ -169,6 +175,7 @@ class AutopilotClient:
 
     def set_mode(self, name: str) -> None:
         """Ask for a mode. Only the HEARTBEAT confirms it: PX4 can ACK ACCEPTED and then refuse."""
+        self.set_off.add(name)
         self.send_command(mavlink.MAV_CMD_DO_SET_MODE, *modes.do_set_mode_params(self.autopilot, name))
 
     def last_ack_name(self, command: int) -> str:

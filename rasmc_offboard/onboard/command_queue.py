@@ -87,16 +87,30 @@ async def set_mode_confirmed(client: AutopilotClient, name: str, timeout_s: floa
     node once took that stale Hold for its hand-back and never asked). ``yield_to_others``: stop asking
     as soon as the vehicle shows a mode that is neither the one it was in nor ``name`` (the pilot, or
     the autopilot's own failsafe, chose another): the hand-back must never fight whoever took the vehicle.
+    A mode the node itself asked for or set off earlier (its own takeoff) counts only in a HEARTBEAT sent
+    after the autopilot answered the request (or the second one after it, where no answer comes): the
+    first beat after the request can be one PX4 sent before it, still showing that mode.
     """
     loop = asyncio.get_running_loop()
     deadline = loop.time() + timeout_s
     status = client.status
     start, asked_at = status.mode, status.heartbeats
+    acks_before = status.acks.get(mavlink.MAV_CMD_DO_SET_MODE, 0)
+
+    def beat_after_answer() -> bool:
+        cmd = mavlink.MAV_CMD_DO_SET_MODE
+        if status.acks.get(cmd, 0) > acks_before:
+            return status.heartbeats > status.beats_at_ack[cmd]
+        return status.heartbeats >= asked_at + 2
 
     def settled() -> bool:
         if status.heartbeats == asked_at:
             return False
-        return status.mode == name or (yield_to_others and status.mode != start)
+        if status.mode == name:
+            return True
+        if not yield_to_others or status.mode == start:
+            return False
+        return status.mode not in client.set_off or beat_after_answer()
 
     while True:
         client.set_mode(name)

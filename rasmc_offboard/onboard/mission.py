@@ -137,6 +137,7 @@ def auto_mission(client: AutopilotClient, autopilot: str, start_height_m: float,
             alt = home + start_height_m if home is not None else float("nan")
         client.send_command(mavlink.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, float("nan"), float("nan"),
                             float("nan"), alt)
+        client.set_off.add(modes.takeoff_shows(autopilot))
 
     seen: set[str] = set()
 
