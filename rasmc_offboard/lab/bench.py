@@ -224,13 +224,14 @@ def _sitl(realtime: bool, instance: int, out_dir: Path, scenario: str = "paper_h
 def sitl_lockstep(instance: int = DEFAULT_INSTANCE_BASE, scenario: str = "paper_helix",
                   config: str = SITL_PROFILE, flights: int = 3) -> dict[str, Any]:
     """Simulated seconds of the whole lockstep ``sitl`` flight over its wall time (module docstring):
-    the median of ``flights`` flights, each of which is listed (one flight on this VM varied 3.9-5.1 s)."""
+    the median of ``flights`` flights, each of which is listed (one flight on this VM varied 4.1-5.7 s,
+    ``scripts/sitl_timeline.py``)."""
     each = []
     for _ in range(flights):
         with tempfile.TemporaryDirectory() as tmp:
             result = _sitl(False, instance, Path(tmp), scenario, config)
-        each.append({"rtf": result["bridge"]["sim_time_s"] / result["wall_s"], "sim_s": result["bridge"]["sim_time_s"],
-                     "wall_s": result["wall_s"], "cpu": result["cpu"],
+        sim_s = result["bridge"]["sim_time_s"]
+        each.append({"rtf": sim_s / result["wall_s"], "sim_s": sim_s, "wall_s": result["wall_s"], "cpu": result["cpu"],
                      "lockstep_timeouts": result["bridge"]["lockstep"]["timeouts"]})
     middle = sorted(each, key=lambda f: f["rtf"])[len(each) // 2]
     return {**middle, "scenario": scenario, "flights": each}

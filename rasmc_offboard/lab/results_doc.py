@@ -6,8 +6,8 @@ shipped scenario that can be flown offline, ``sitl`` (``run_sitl``, instances 83
 need the node and the bridge and (instances 85-86, two at a time) on the benchmark scenarios in every setpoint
 mode, the disturbance-rejection sweep defined here, ``campaign``
 (``campaign_cli.campaign_command``) and ``rasmc-offboard bench`` (in a process of its own, as a user runs
-it: in this one, which by then holds every earlier section's results, its lockstep SITL measured 6.8x against
-9.4-10.4x standalone on 2026-12-21). Offline runs, campaigns and
+it: called in this one, which by then holds every earlier section's results, its lockstep SITL measured 6.8x
+against 9.4-10.4x standalone on 2026-12-21, before ``8b2bddc``). Offline runs, campaigns and
 lockstep SITL are deterministic (fixed seeds); realtime SITL and timings vary within their noise.
 ``--quick`` (small campaigns, quick bench) is for checking this generator, never for the committed doc.
 ``--only rotorpy`` regenerates the rotorpy section (``results_rotorpy``) alone, in the existing document;
@@ -483,8 +483,16 @@ def _campaign_wall(value: float | None, detail: dict[str, Any] | None) -> str:
     return _f(value, 1, " s")
 
 
-def speed_section(bench: dict[str, Any]) -> list[str]:
-    b, d = bench, bench.get("details", {})
+def _lockstep_flights(detail: dict[str, Any] | None) -> str:
+    """`` (48.8 s in 4.7 s, the median of 10.4x / 10.3x / 12.5x)`` for a ``bench.sitl_lockstep`` detail."""
+    if not detail:
+        return ""
+    each = " / ".join(f"{f['rtf']:.1f}x" for f in detail.get("flights", []))
+    return f" ({detail['sim_s']:.1f} s in {detail['wall_s']:.1f} s" + (f", the median of {each})" if each else ")")
+
+
+def speed_section(b: dict[str, Any]) -> list[str]:
+    d = b.get("details", {})
     machine = b["machine"]
     lines = ["## Speed", "",
              "`rasmc-offboard bench --json out/bench.json` (its own process; timings vary from run to run). "
@@ -494,18 +502,13 @@ def speed_section(bench: dict[str, Any]) -> list[str]:
         lines.append(f"| controller_step_us.{name} | {us:.1f} us | one position + attitude step |")
     for name, us in (b["plant_step_us"] or {}).items():
         lines.append(f"| plant_step_us.{name} | {_f(us, 2)} us | one 1 kHz RK4 physics step |")
-    lockstep = d.get("sitl_lockstep")
     latency = b["latency_ms"] or {}
     rows = [("offline_rtf", _f(b["offline_rtf"], 1, "x"), "paper_helix offline, simulated / wall seconds"),
             ("sitl_lockstep_rtf", _f(b["sitl_lockstep_rtf"], 1, "x"),
              "paper_helix via `sitl` in lockstep: bridge sim time / wall time of the whole command"
-             + (f" ({lockstep['sim_s']:.1f} s in {lockstep['wall_s']:.1f} s" if lockstep else "")
-             + (", the median of " + " / ".join(f"{f['rtf']:.1f}x" for f in lockstep["flights"])
-                if lockstep and "flights" in lockstep else "") + (")" if lockstep else "")),
+             + _lockstep_flights(d.get("sitl_lockstep"))),
             ("sitl_lockstep_rtf_f450", _f(b.get("sitl_lockstep_rtf_f450"), 1, "x"),
-             "motor_loss_30 on the F450 plant, the same way"
-             + (" (the median of " + " / ".join(f"{f['rtf']:.1f}x" for f in d["sitl_lockstep_f450"]["flights"]) + ")"
-                if "flights" in d.get("sitl_lockstep_f450", {}) else "")),
+             "motor_loss_30 on the F450 plant, the same way" + _lockstep_flights(d.get("sitl_lockstep_f450"))),
             ("latency_ms", f"p50 {_f(latency.get('p50'), 3)}, p99 {_f(latency.get('p99'), 3)} ms",
              "node: telemetry in to setpoint out, realtime SITL of paper_helix flown by FT-RASMC"),
             ("campaign_1000_wall_s", _campaign_wall(b["campaign_1000_wall_s"], d.get("campaign")),

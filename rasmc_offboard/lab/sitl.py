@@ -81,9 +81,11 @@ def one_core() -> Iterator[int | None]:
 
     Lockstep is a ping-pong: the node and the bridge never compute at once. On one core each
     hand-over is a plain task switch; on two, each wakes a sleeping core, which on a virtual machine
-    costs an exit to the hypervisor. Measured here (2 vCPUs, paper_helix, 2 runs each): 4.0-4.6 s wall
-    against 4.8-5.2 s, system time halved. Taking the core we are on lets the scheduler place two runs
-    side by side apart. Yields the core, or None where affinity cannot be set (not Linux)."""
+    costs an exit to the hypervisor (``scripts/udp_pingpong.py``: 22-30 against 74-190 µs). On
+    paper_helix the bridge's CPU is 0.3 s lower and the slowest flights go; the median wall time gained
+    depends on the machine's moment (README, Speed; ``scripts/sitl_timeline.py --any-core`` compares).
+    Taking the core we are on lets the scheduler place two runs side by side apart. Yields the core, or
+    None where affinity cannot be set (not Linux)."""
     core = _current_cpu() if hasattr(os, "sched_setaffinity") else None
     before = os.sched_getaffinity(0) if core is not None else set()
     if core is None or core not in before:

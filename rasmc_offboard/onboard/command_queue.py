@@ -95,10 +95,10 @@ async def set_mode_confirmed(client: AutopilotClient, name: str, timeout_s: floa
     deadline = loop.time() + timeout_s
     status = client.status
     start, asked_at = status.mode, status.heartbeats
-    acks_before = status.acks.get(mavlink.MAV_CMD_DO_SET_MODE, 0)
+    cmd = mavlink.MAV_CMD_DO_SET_MODE
+    acks_before = status.acks.get(cmd, 0)
 
     def beat_after_answer() -> bool:
-        cmd = mavlink.MAV_CMD_DO_SET_MODE
         if status.acks.get(cmd, 0) > acks_before:
             return status.heartbeats > status.beats_at_ack[cmd]
         return status.heartbeats >= asked_at + 2

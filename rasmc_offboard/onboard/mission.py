@@ -149,7 +149,7 @@ def auto_mission(client: AutopilotClient, autopilot: str, start_height_m: float,
         start height above that ground whatever the takeoff reached."""
         seen.add(client.status.mode)
         h = height_above_ground()
-        return "AUTO.TAKEOFF" in seen and client.status.mode == modes.hold_mode("px4") and h is not None \
+        return modes.takeoff_shows("px4") in seen and client.status.mode == modes.hold_mode("px4") and h is not None \
             and h >= start_height_m - PX4_TAKEOFF_TOLERANCE_M
 
     def height_shown() -> str:
