@@ -40,6 +40,7 @@ from rasmc_offboard.core.frames import euler_from_quat
 from rasmc_offboard.core.plant_params import F450Params
 from rasmc_offboard.core.scenario import MotorFault, Scenario, Wind
 from rasmc_offboard.core.types import ControlInput, VehicleState
+from sim_bridge.jit import without_blas_search
 from sim_bridge.mixer import THRUST_TOL_N, Mixer
 from sim_bridge.paper_plant import _forcing
 from sim_bridge.perturbations import Perturbations
@@ -296,10 +297,11 @@ class F450Plant:
         return k, np.array(self.mixer.inverse), mix
 
     def _warm_up(self) -> None:
-        """Load (or compile) the kernel now, not mid-flight."""
-        _advance(self._s.copy(), 0, self.dt, 0, self._command, self._k, self._inv, self._mix, math.nan,
-                 self._dist, self._faults, self._motor_rows, np.zeros((1, 3)), self._effects.copy(),
-                 np.zeros(6))
+        """Load (or compile) the kernel now, not mid-flight (without Numba's BLAS search: ``jit.py``)."""
+        with without_blas_search():
+            _advance(self._s.copy(), 0, self.dt, 0, self._command, self._k, self._inv, self._mix, math.nan,
+                     self._dist, self._faults, self._motor_rows, np.zeros((1, 3)), self._effects.copy(),
+                     np.zeros(6))
 
     def reset(self, position: tuple[float, float, float] = (0.0, 0.0, 0.0), yaw: float = 0.0) -> None:
         """At rest, level, heading ``yaw``, the rotors already spinning at hover speed so that the

@@ -23,6 +23,7 @@ from rasmc_offboard.core.plant_params import PaperPlantParams
 from rasmc_offboard.core.profile import Profile
 from rasmc_offboard.core.scenario import Scenario
 from rasmc_offboard.core.types import ControlInput, VehicleState
+from sim_bridge.jit import without_blas_search
 from sim_bridge.perturbations import Perturbations
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
@@ -145,9 +146,11 @@ class PaperPlant:
         self._warm_up()
 
     def _warm_up(self) -> None:
-        """Load (or compile) the kernel now: the first call costs ~0.4 s, which must not land mid-flight."""
-        _advance(self._s.copy(), 0, self.dt, 0, self._command, self._p, math.nan, self._dist, self._faults,
-                 self._applied.copy(), self._accel.copy(), self._lumped_max.copy())
+        """Load (or compile) the kernel now: the first call costs ~0.4 s, which must not land mid-flight
+        (and 0.23 s more when Numba looks for a BLAS: ``jit.py``)."""
+        with without_blas_search():
+            _advance(self._s.copy(), 0, self.dt, 0, self._command, self._p, math.nan, self._dist, self._faults,
+                     self._applied.copy(), self._accel.copy(), self._lumped_max.copy())
 
     @property
     def t(self) -> float:

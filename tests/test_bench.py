@@ -68,3 +68,15 @@ def test_a_base_whose_ports_are_taken_is_refused_before_anything_runs(capsys: py
     assert f"instance {base + 3}: UDP port 127.0.0.1:{14580 + base + 3} is in use" in err
     assert "choose another --instance-base" in err
     bench.check_instance_base(base)  # free again
+
+
+def test_the_lockstep_figure_times_the_whole_command_as_its_own_process() -> None:
+    """``sitl_lockstep_rtf`` is the simulated time over the command's wall time from process start to exit,
+    which holds ``run_sitl``'s own (bridge start to report) and Python's start-up and imports besides."""
+    detail = bench.sitl_lockstep(instance=276, flights=1)
+    (flight,) = detail["flights"]
+    assert flight["whole_s"] > flight["wall_s"] > 0.0
+    assert flight["rtf"] == pytest.approx(flight["sim_s"] / flight["whole_s"])
+    assert flight["rtf_run_sitl"] == pytest.approx(flight["sim_s"] / flight["wall_s"])
+    assert flight["sim_s"] > 40.0  # takeoff, the 20 s helix, the landing: the bridge's clock, not a constant
+    assert detail["rtf"] == flight["rtf"]

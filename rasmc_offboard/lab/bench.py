@@ -5,12 +5,14 @@
 - ``plant_step_us``: one physics step per plant (RK4 at the profile's step), median of batches.
 - ``offline_rtf``: paper_helix with RASMC at 1 kHz physics, simulated seconds per wall second.
 - ``sitl_lockstep_rtf``: paper_helix flown by ``rasmc-offboard sitl`` (bridge subprocess in lockstep,
-  the node over MAVLink, profile paper_tuned): the simulated seconds the bridge advanced (takeoff,
-  scenario, landing; its status JSON) over the wall time of the whole command, bridge start to the
-  report read back (``run_sitl``'s ``wall_s``; the CLI's imports and figures are outside it). The
-  median of three flights (``--quick``: one), each in ``details``: node and bridge share one core
-  (``sitl.one_core``), and one flight on this VM varies by a quarter. Measured in the same invocation as
-  ``offline_rtf``, so the two can be compared.
+  the node over MAVLink, profile paper_tuned), run as a process of its own as a user runs it: the
+  simulated seconds the bridge advanced (takeoff, scenario, landing; its status JSON) over the wall time
+  of the whole command, from starting it to its exit (``whole_s``: Python's start-up and imports
+  included; no figures, which only ``--out`` asks for). ``details`` also has ``run_sitl``'s own
+  ``wall_s`` (bridge start to the report read back) and ``rtf_run_sitl`` on it, which the bench
+  reported as this figure before 2026-12-21. The median of three flights (``--quick``: one), each in
+  ``details``: node and bridge share one core (``sitl.one_core``), and one flight on this VM varies by a
+  quarter. Measured in the same invocation as ``offline_rtf``, so the two can be compared.
 - ``sitl_lockstep_rtf_f450``: the same for motor_loss_30 on the F450 plant (profile f450).
 - ``latency_ms``: p50/p99 of the node's telemetry-in to setpoint-out time (``link.latency_ms``) in a
   realtime SITL flight of paper_helix, flown by FT-RASMC (``realtime_latency_ms``).
@@ -221,17 +223,34 @@ def _sitl(realtime: bool, instance: int, out_dir: Path, scenario: str = "paper_h
     return result
 
 
+def sitl_command(instance: int, scenario: str, config: str, plant: str) -> dict[str, Any]:
+    """One ``rasmc-offboard sitl`` run as a user runs it, a process of its own: its result JSON and
+    ``whole_s``, from starting the process to its exit (Python's start-up and imports, the bridge, the
+    flight, the report; no figures, which only ``--out`` asks for). Logs go to a temporary directory."""
+    with tempfile.TemporaryDirectory() as tmp:
+        result_path = Path(tmp) / "result.json"
+        started = time.monotonic()
+        done = subprocess.run([sys.executable, "-m", "rasmc_offboard.cli", "sitl", "--scenario", scenario,
+                               "--plant", plant, "--config", config, "--instance", str(instance), "-q",
+                               "--json", str(result_path)], cwd=tmp, capture_output=True, text=True, check=False)
+        whole = time.monotonic() - started
+        if done.returncode != 0 or not result_path.exists():
+            raise RuntimeError(f"the SITL flight failed (exit {done.returncode}): {done.stderr.strip()[-500:]}")
+        result = json.loads(result_path.read_text())
+    return {**result, "whole_s": whole}
+
+
 def sitl_lockstep(instance: int = DEFAULT_INSTANCE_BASE, scenario: str = "paper_helix",
-                  config: str = SITL_PROFILE, flights: int = 3) -> dict[str, Any]:
-    """Simulated seconds of the whole lockstep ``sitl`` flight over its wall time (module docstring):
+                  config: str = SITL_PROFILE, plant: str = "paper", flights: int = 3) -> dict[str, Any]:
+    """Simulated seconds of the whole lockstep ``sitl`` command over its wall time (module docstring):
     the median of ``flights`` flights, each of which is listed (one flight on this VM varied 4.1-5.7 s,
-    ``scripts/sitl_timeline.py``)."""
+    ``scripts/sitl_timeline.py``), with ``run_sitl``'s part of it (``wall_s``, ``rtf_run_sitl``)."""
     each = []
     for _ in range(flights):
-        with tempfile.TemporaryDirectory() as tmp:
-            result = _sitl(False, instance, Path(tmp), scenario, config)
+        result = sitl_command(instance, scenario, config, plant)
         sim_s = result["bridge"]["sim_time_s"]
-        each.append({"rtf": sim_s / result["wall_s"], "sim_s": sim_s, "wall_s": result["wall_s"], "cpu": result["cpu"],
+        each.append({"rtf": sim_s / result["whole_s"], "sim_s": sim_s, "whole_s": result["whole_s"],
+                     "wall_s": result["wall_s"], "rtf_run_sitl": sim_s / result["wall_s"], "cpu": result["cpu"],
                      "lockstep_timeouts": result["bridge"]["lockstep"]["timeouts"]})
     middle = sorted(each, key=lambda f: f["rtf"])[len(each) // 2]
     return {**middle, "scenario": scenario, "flights": each}
@@ -381,7 +400,7 @@ def run_benchmarks(quick: bool = False, skip: tuple[str, ...] = (),
         return details["sitl_lockstep"]["rtf"]
 
     def lockstep_f450() -> float:
-        details["sitl_lockstep_f450"] = sitl_lockstep(instance_base + 1, "motor_loss_30", "f450",
+        details["sitl_lockstep_f450"] = sitl_lockstep(instance_base + 1, "motor_loss_30", "f450", "f450",
                                                       flights=1 if quick else 3)
         return details["sitl_lockstep_f450"]["rtf"]
 

@@ -484,11 +484,13 @@ def _campaign_wall(value: float | None, detail: dict[str, Any] | None) -> str:
 
 
 def _lockstep_flights(detail: dict[str, Any] | None) -> str:
-    """`` (48.8 s in 4.7 s, the median of 10.4x / 10.3x / 12.5x)`` for a ``bench.sitl_lockstep`` detail."""
+    """`` (48.8 s in 4.9 s, the median of 9.9x / 9.2x / 9.5x; run_sitl alone 4.4 s, 11.2x)`` for a
+    ``bench.sitl_lockstep`` detail."""
     if not detail:
         return ""
     each = " / ".join(f"{f['rtf']:.1f}x" for f in detail.get("flights", []))
-    return f" ({detail['sim_s']:.1f} s in {detail['wall_s']:.1f} s" + (f", the median of {each})" if each else ")")
+    return (f" ({detail['sim_s']:.1f} s in {detail['whole_s']:.1f} s" + (f", the median of {each}" if each else "")
+            + f"; `run_sitl` alone {detail['wall_s']:.1f} s, {detail['rtf_run_sitl']:.1f}x)")
 
 
 def speed_section(b: dict[str, Any]) -> list[str]:
@@ -505,7 +507,8 @@ def speed_section(b: dict[str, Any]) -> list[str]:
     latency = b["latency_ms"] or {}
     rows = [("offline_rtf", _f(b["offline_rtf"], 1, "x"), "paper_helix offline, simulated / wall seconds"),
             ("sitl_lockstep_rtf", _f(b["sitl_lockstep_rtf"], 1, "x"),
-             "paper_helix via `sitl` in lockstep: bridge sim time / wall time of the whole command"
+             "paper_helix via `sitl` in lockstep: bridge sim time / wall time of the whole command, "
+             "process start to exit"
              + _lockstep_flights(d.get("sitl_lockstep"))),
             ("sitl_lockstep_rtf_f450", _f(b.get("sitl_lockstep_rtf_f450"), 1, "x"),
              "motor_loss_30 on the F450 plant, the same way" + _lockstep_flights(d.get("sitl_lockstep_f450"))),
