@@ -7,11 +7,15 @@ behaviour follows PX4 (or ArduPilot Copter with that personality) where a client
 - Arming: refused (TEMPORARILY_REJECTED) after a crash, in flight-only modes, or in OFFBOARD
   without a setpoint stream; disarming in the air needs the force code 21196. Auto-disarm
   ``COM_DISARM_LAND`` after landing, ``COM_DISARM_PRFLT`` if no takeoff follows arming.
+- Modes while disarmed (PX4 >= 1.14): any mode is taken, OFFBOARD with no stream included; the checks
+  move to arming (``takes_any_mode_now``). Armed in AUTO.TAKEOFF (chosen, or set by a NAV_TAKEOFF while
+  disarmed), the vehicle takes off.
 - OFFBOARD (PX4): entered only while the last setpoint is younger than ``COM_OF_LOSS_T`` (PX4's
   ``offboard_control_mode`` freshness check; there is no "one second of stream" rule, whatever
   older notes say); left after ``COM_OF_LOSS_T`` without one, for the mode ``COM_OBL_RC_ACT``
-  names. A refused mode change is answered ACCEPTED and then TEMPORARILY_REJECTED, as real PX4
-  did. Disarmed, PX4 returns to the mode the user (a DO_SET_MODE, SET_MODE or the RC) last chose.
+  names. Every DO_SET_MODE is answered twice, ACCEPTED and then the result, as real PX4 does.
+  Disarmed, PX4 returns to the mode the user (a DO_SET_MODE, SET_MODE or the RC) last chose, of those
+  that can arm (not AUTO.LAND or AUTO.RTL).
   SET_ACTUATOR_CONTROL_TARGET acts only when the bridge announces PX4 <= 1.13 (``--px4-version``);
   newer PX4 has no handler, and such a stream is no proof of life.
 - GUIDED and GUIDED_NOGPS (ArduPilot): both fly SET_ATTITUDE_TARGET, as ArduCopter does; attitude
@@ -169,7 +173,7 @@ class Autopilot:
         self._plant_offset_steps = 0  # bridge steps minus plant steps (ground holds and resets)
         self.counters = Counters()
         self.mode: Mode = personality.by_name(personality.initial_mode)
-        self.user_mode: Mode = self.mode  # PX4 returns to it when disarmed
+        self.after_disarm: Mode = self.mode  # PX4 returns to it when disarmed (``_user_chose``)
         self.activity = self.mode.behaviour  # ArduPilot flies TAKEOFF while its mode stays GUIDED
         self.armed = False
         self.crashed = False
@@ -185,6 +189,7 @@ class Autopilot:
         self._stream_start: float | None = None
         self.hold_ref = Reference(x0, y0, self.ground_z, psi=scenario.initial.yaw_rad)
         self._takeoff_alt = 0.0
+        self._takeoff_on_arming: float | None = None  # a NAV_TAKEOFF's height while disarmed (PX4 >= 1.14)
         self._tip_since: float | None = None
         self.motor_fault: dict[int, str] = {}
         self._stuck: dict[int, float] = {}
@@ -294,19 +299,35 @@ class Autopilot:
         """PX4 up to 1.13 had a SET_ACTUATOR_CONTROL_TARGET handler; newer PX4 and ArduPilot have none."""
         return self.personality.is_px4 and self.px4_version <= (1, 13)
 
+    @property
+    def takes_any_mode_now(self) -> bool:
+        """PX4 from 1.14 takes any mode while disarmed (``commander/UserModeIntention.cpp``: "Always allow
+        mode change while disarmed") and checks the mode when arming instead. Real PX4 SIH (v1.18-dev) took
+        OFFBOARD with no setpoint stream, AUTO.TAKEOFF, AUTO.LAND, AUTO.RTL and POSCTL disarmed, then refused
+        to arm in OFFBOARD and AUTO.LAND, and took off when armed in AUTO.TAKEOFF (docs/real-sitl.md)."""
+        return self.personality.is_px4 and self.px4_version >= (1, 14) and not self.armed
+
+    def _user_chose(self, mode: Mode) -> None:
+        """PX4 keeps the user's last choice of a mode that can arm and returns to it when disarmed; a mode
+        that prevents arming (AUTO.LAND, AUTO.RTL: ``mode_requirements.cpp``) is not kept
+        (``UserModeIntention.cpp``). Real SIH, landed by AUTO.LAND after a takeoff: disarmed in AUTO.LOITER."""
+        if mode.behaviour not in (Behaviour.LAND, Behaviour.RETURN):
+            self.after_disarm = mode
+
     def set_mode(self, mode: Mode) -> int:
-        if mode.behaviour == Behaviour.OFFBOARD:
-            if self.pilot_override:
-                self.counters.offboard_requests_after_override += 1
-            if self.personality.is_px4 and not self.offboard_stream_ok():
+        if mode.behaviour == Behaviour.OFFBOARD and self.pilot_override:
+            self.counters.offboard_requests_after_override += 1
+        if not self.takes_any_mode_now:
+            if mode.behaviour == Behaviour.OFFBOARD and self.personality.is_px4 and not self.offboard_stream_ok():
                 return TEMPORARILY_REJECTED
-        if mode.behaviour == Behaviour.TAKEOFF and not self.armed:
-            return TEMPORARILY_REJECTED
+            if mode.behaviour == Behaviour.TAKEOFF and not self.armed:
+                return TEMPORARILY_REJECTED
         if self.crashed and mode.behaviour != Behaviour.MANUAL:
             return TEMPORARILY_REJECTED
-        self.user_mode = mode
+        self._user_chose(mode)
+        self._takeoff_on_arming = None
         self._enter(mode, "commanded")
-        if mode.behaviour == Behaviour.TAKEOFF:
+        if mode.behaviour == Behaviour.TAKEOFF and self.armed:
             self._start_takeoff(self.params["MIS_TAKEOFF_ALT"] if self.personality.is_px4 else 2.5)
         return ACCEPTED
 
@@ -329,6 +350,12 @@ class Autopilot:
         st = self.state
         self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
         self._event("armed")
+        if self.mode.behaviour == Behaviour.TAKEOFF:  # chosen disarmed (PX4 >= 1.14): armed, it takes off
+            alt, self._takeoff_on_arming = self._takeoff_on_arming, None
+            if alt is None:
+                alt = self.params["MIS_TAKEOFF_ALT"]
+                self.say(6, f"Using default takeoff altitude: {alt:.1f} m")
+            self._start_takeoff(alt)
         return ACCEPTED
 
     def disarm(self, force: bool, why: str = "commanded") -> int:
@@ -338,15 +365,15 @@ class Autopilot:
             return TEMPORARILY_REJECTED
         self.armed = False
         self._event(f"disarmed ({why})")
-        if self.personality.is_px4 and self.user_mode.name != self.mode.name:
-            self._enter(self.user_mode, "disarmed: the user's mode")
+        if self.personality.is_px4 and self.after_disarm.name != self.mode.name:
+            self._enter(self.after_disarm, "disarmed: the user's mode")
         return ACCEPTED
 
     def takeoff(self, altitude_m: float | None) -> int:
         """NAV_TAKEOFF: ``altitude_m`` above home (None: the personality's default). PX4 flies the altitude
         as given (``handlers`` applied PX4's rules: AMSL, default, never down); ArduPilot's default replaces
         anything below 0.5 m."""
-        if not self.armed or self.crashed:
+        if (not self.armed and not self.takes_any_mode_now) or self.crashed:
             return TEMPORARILY_REJECTED
         if self.personality.is_px4:
             alt = self.params["MIS_TAKEOFF_ALT"] if altitude_m is None or not math.isfinite(altitude_m) else altitude_m
@@ -354,8 +381,11 @@ class Autopilot:
             usable = altitude_m is not None and math.isfinite(altitude_m) and altitude_m >= 0.5
             alt = altitude_m if usable else 2.5  # type: ignore[assignment]
         if self.personality.is_px4:
-            self.user_mode = self.personality.by_name("AUTO.TAKEOFF")  # a command is the user's choice
-            self._enter(self.user_mode, "takeoff")
+            self._user_chose(self.personality.by_name("AUTO.TAKEOFF"))  # a command is the user's choice
+            self._enter(self.personality.by_name("AUTO.TAKEOFF"), "takeoff")
+            if not self.armed:  # PX4 >= 1.14: the takeoff waits for arming (real SIH: ACCEPTED, then climbed)
+                self._takeoff_on_arming = alt
+                return ACCEPTED
         elif self.mode.behaviour != Behaviour.OFFBOARD:
             return TEMPORARILY_REJECTED  # ArduPilot takes off only in GUIDED
         else:
@@ -372,8 +402,8 @@ class Autopilot:
     def land(self) -> int:
         if self.crashed:
             return TEMPORARILY_REJECTED
-        self.user_mode = self.personality.by_name(self.personality.land_mode)  # a command is the user's choice
-        self._enter(self.user_mode, "land")
+        self._user_chose(self.personality.by_name(self.personality.land_mode))  # a command is the user's choice
+        self._enter(self.personality.by_name(self.personality.land_mode), "land")
         return ACCEPTED
 
     def inject_failure(self, unit: int, kind: int, instance: int) -> int:
@@ -445,13 +475,14 @@ class Autopilot:
             name = ps.mode if self.personality.is_px4 else {"POSCTL": "LOITER", "ALTCTL": "ALT_HOLD",
                                                              "AUTO.LOITER": "LOITER", "AUTO.LAND": "LAND"}.get(
                                                                  ps.mode, "STABILIZE")
-            self.user_mode = self.personality.by_name(name)
-            self._enter(self.user_mode, "pilot RC switch")
+            self._user_chose(self.personality.by_name(name))
+            self._enter(self.personality.by_name(name), "pilot RC switch")
 
     def _failsafes(self) -> None:
         now = self.t
         in_offboard = self.mode.behaviour == Behaviour.OFFBOARD and self.activity == Behaviour.OFFBOARD
-        if in_offboard and self.personality.is_px4:
+        # PX4 >= 1.14 fails safe only armed: disarmed, SIH stayed in OFFBOARD with no stream (takes_any_mode_now)
+        if in_offboard and self.personality.is_px4 and (self.armed or self.px4_version <= (1, 13)):
             last = self.setpoint_t
             if last is None or now - last > self.params["COM_OF_LOSS_T"]:
                 self.counters.failsafes += 1
@@ -576,8 +607,8 @@ class Autopilot:
         self.hold_ref = Reference(ref.x, ref.y, z, vz=vz, psi=ref.psi)
         if abs(st.z - self._takeoff_alt) < TAKEOFF_DONE_M:
             if self.personality.is_px4:
-                if self.user_mode.behaviour == Behaviour.TAKEOFF:
-                    self.user_mode = self.personality.by_name("AUTO.LOITER")
+                if self.after_disarm.behaviour == Behaviour.TAKEOFF:
+                    self.after_disarm = self.personality.by_name("AUTO.LOITER")
                 self._enter(self.personality.by_name("AUTO.LOITER"), "takeoff complete")
             else:
                 self.activity = Behaviour.OFFBOARD

@@ -132,8 +132,9 @@ class Handlers:
                 self.ap.say(SEVERITY_WARNING if result == UNSUPPORTED else SEVERITY_CRITICAL, why)
         if result != ACCEPTED:
             self.counters.commands_rejected += 1
-        if m.command == mavlink.MAV_CMD_DO_SET_MODE and result == TEMPORARILY_REJECTED and self.ap.personality.is_px4:
-            # Real PX4 acknowledged a refused mode change twice: ACCEPTED, then TEMPORARILY_REJECTED.
+        if m.command == mavlink.MAV_CMD_DO_SET_MODE and self.ap.personality.is_px4:
+            # PX4's MAVLink receiver answers DO_SET_MODE ACCEPTED as it hands it on (mavlink_receiver.cpp), and
+            # Commander then answers its own result: two ACKs for every request, a refusal or not, as on SIH.
             self._send(ep, mavlink.MAVLink_command_ack_message(m.command, ACCEPTED, 0, 0, m.get_srcSystem(),
                                                                m.get_srcComponent()), addr)
         ack = mavlink.MAVLink_command_ack_message(m.command, result, 0, 0, m.get_srcSystem(), m.get_srcComponent())

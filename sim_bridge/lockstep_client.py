@@ -85,10 +85,15 @@ class LockstepClient:
         return self.heartbeat
 
     def command(self, command: int, *params: float) -> int:
-        """COMMAND_LONG to the autopilot; returns the ACK's MAV_RESULT (ticks meanwhile are kept)."""
+        """COMMAND_LONG to the autopilot; returns its MAV_RESULT (ticks meanwhile are kept). PX4 answers
+        DO_SET_MODE twice, ACCEPTED as its MAVLink receiver hands the request on and then Commander's
+        result, which is the answer; reading both leaves no stale ACK for the next request."""
         p = list(params) + [0.0] * (7 - len(params))
         self.mav.command_long_send(1, 1, command, 0, *p)
-        return self.reply(lambda m: m.get_type() == "COMMAND_ACK" and m.command == command).result
+        ack = self.reply(lambda m: m.get_type() == "COMMAND_ACK" and m.command == command)
+        if command == mavlink.MAV_CMD_DO_SET_MODE and self.wait_heartbeat().autopilot == mavlink.MAV_AUTOPILOT_PX4:
+            ack = self.reply(lambda m: m.get_type() == "COMMAND_ACK" and m.command == command)
+        return ack.result
 
     def reply(self, wanted: Callable[[mavlink.MAVLink_message], bool]) -> mavlink.MAVLink_message:
         """The next message ``wanted`` accepts; a tick arriving meanwhile is kept for ``next_tick``."""

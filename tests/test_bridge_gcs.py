@@ -21,7 +21,7 @@ from sim_bridge.launcher import BridgeProcess
 from sim_bridge.lockstep_client import LockstepClient, Tick
 
 ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED = 0, 1, 2, 3
-HOLD, RTL, LAND = 50593792, 84148224, 100925440
+HOLD, RTL, LAND, OFFBOARD = 50593792, 84148224, 100925440, 393216
 RATE_HZ = 50.0
 HOME_AMSL_M = 488.0  # PX4 SITL's home (sim_bridge/home.py); the scenario-less bridge starts on it
 
@@ -59,7 +59,7 @@ class Gcs:
         raise TimeoutError(f"no {kind} on the GCS link")
 
     def command(self, command: int, *params: float) -> int:
-        """The command's final answer: PX4 may acknowledge a refused mode change twice, ACCEPTED first."""
+        """The command's final answer: PX4 acknowledges a mode change twice, ACCEPTED first."""
         p = list(params) + [0.0] * (7 - len(params))
         self.conn.mav.command_long_send(1, 1, command, 0, *p)
         results = []
@@ -90,15 +90,19 @@ def test_each_refusal_comes_with_its_reason_and_the_mission_is_empty() -> None:
         gcs = Gcs(14777)
         try:
             gcs.recv("HEARTBEAT")  # the bridge sends to the port we asked for
-            # OFFBOARD with no stream is refused (``command`` reads past PX4's first ACK, ACCEPTED, if it sends two)
-            assert gcs.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == TEMPORARILY_REJECTED
-            assert "OFFBOARD is currently not available: no offboard setpoint stream" in gcs.text_matching("OFFBOARD")
+            # Disarmed, PX4 (>= 1.14) takes OFFBOARD with no stream and refuses to arm in it, in its own words
+            # (``command`` reads past PX4's first ACK, ACCEPTED, to Commander's)
+            assert gcs.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0) == ACCEPTED
+            assert gcs.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == TEMPORARILY_REJECTED
+            assert gcs.text_matching("Arming") == "Arming denied: Resolve system health failures first"
+            assert gcs.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 3) == ACCEPTED  # back to Hold
             assert gcs.command(mavlink.MAV_CMD_DO_SET_SERVO, 1, 1500) == UNSUPPORTED
             assert gcs.text_matching("DO_SET_SERVO") == "Command DO_SET_SERVO (183) is not supported"
             assert gcs.command(mavlink.MAV_CMD_INJECT_FAILURE, 101, 1, 1) == DENIED
             assert "SYS_FAILURE_EN is 0" in gcs.text_matching("Failure injection")
-            assert gcs.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, math.nan) == TEMPORARILY_REJECTED
-            assert gcs.text_matching("Takeoff") == "Takeoff denied: not armed"
+            # NAV_TAKEOFF while disarmed is taken too: AUTO.TAKEOFF, the climb waits for arming (as on SIH)
+            assert gcs.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, math.nan) == ACCEPTED
+            assert gcs.text_matching("takeoff altitude") == "Using default takeoff altitude: 2.5 m"
 
             gcs.conn.waypoint_request_list_send()  # MAVProxy's `wp list`
             count = gcs.recv("MISSION_COUNT")
@@ -207,13 +211,15 @@ def test_px4_return_climbs_flies_home_and_lands_in_auto_rtl_then_disarms() -> No
             for _ in range(round(60 * RATE_HZ)):
                 c.answer_hold(tick)
                 tick = c.next_tick()
-                modes.add(c.mode())
                 track.append((math.hypot(tick.position_ned[0], tick.position_ned[1]), -tick.position_ned[2]))
                 if not c.armed():
                     break
+                modes.add(c.mode())
             # 6 m from home is inside NAV_ACC_RAD (10 m): the return altitude is twice the distance, 12 m
             assert "Return: start return at 500 m (12 m above destination)" in c.statustext
             assert not c.armed() and modes == {RTL}  # never AUTO.LAND: PX4 lands inside Return
+            # disarmed, back in the user's last mode that can arm (Return cannot): as real PX4 sat after a flight
+            assert c.mode() == OFFBOARD
             top = max(range(len(track)), key=lambda i: track[i][1])
             assert track[top][1] == pytest.approx(2.0 * distance, abs=0.3)
             assert track[top][0] > 5.0  # climbed where it was before it flew home

@@ -102,7 +102,8 @@ def test_mavsdk_px4_flight(tmp_path: Path) -> None:
     assert abs(float(seen["alt_drift"])) < 0.3
     assert seen["after_stop"] == FlightMode.HOLD
     vehicle = status["vehicle"]
-    assert vehicle["mode"] == "AUTO.LAND" and not vehicle["armed"] and vehicle["landed"]
+    # disarmed, PX4 is back in the last mode the user chose that can arm: Hold (MAVSDK's offboard stop), not LAND
+    assert vehicle["mode"] == "AUTO.LOITER" and not vehicle["armed"] and vehicle["landed"]
     assert not vehicle["crashed"]
     assert vehicle["failures_injected"] == 1 and vehicle["motor_faults"] == {"1": "wrong"}
     assert status["frames"]["rejected"] == 0

@@ -97,7 +97,6 @@ def refused_twice(c: LockstepClient) -> None:
 def test_offboard_needs_a_fresh_setpoint_and_fails_safe(tmp_path: Path) -> None:
     with lockstep_bridge(2, tmp_path) as (c, status):
         c.wait_heartbeat()
-        refused_twice(c)  # no setpoint at all
         assert c.set_param("COM_OF_LOSS_T", 0.5) == pytest.approx(0.5)
         land = struct.unpack("<f", struct.pack("<i", 4))[0]  # PX4 sends INT32 bytewise
         assert c.set_param("COM_OBL_RC_ACT", land, mavlink.MAV_PARAM_TYPE_INT32) == land
@@ -281,3 +280,80 @@ def test_a_torque_setpoint_acts_when_it_arrives_not_at_the_next_attitude_tick(tm
         thrust(hover)(tick)
     first, second = climb[1] - climb[0], climb[2] - climb[1]
     assert second < -1e-3 and first == pytest.approx(second, rel=0.05), climb
+
+
+TAKEOFF = 33816576  # AUTO.TAKEOFF
+
+
+def _select(c: LockstepClient, tick: Tick, custom_mode: int, answer) -> tuple[list[int], Tick]:
+    """DO_SET_MODE to ``custom_mode`` (main, sub from it): both of PX4's ACKs, and the tick the HEARTBEAT shows it."""
+    main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+    c.mav.command_long_send(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, main, sub, 0, 0, 0, 0)
+    acks = [c.reply(lambda m: m.get_type() == "COMMAND_ACK").result for _ in range(2)]
+    return acks, c.fly_until_mode(tick, custom_mode, answer, RATE_HZ)
+
+
+def _arm_and_climb_into_hold(c: LockstepClient, tick: Tick) -> Tick:
+    """Arm in AUTO.TAKEOFF and answer with holds until PX4 switches to Hold at the top of its takeoff."""
+    assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
+    for _ in range(round(15 * RATE_HZ)):
+        c.answer_hold(tick)
+        tick = c.next_tick()
+        if c.mode() == HOLD:
+            break
+    return tick
+
+
+def test_disarmed_px4_takes_any_mode_and_checks_it_when_arming(tmp_path: Path) -> None:
+    """PX4 >= 1.14 (``UserModeIntention.cpp``), as real SIH did: disarmed, OFFBOARD with no stream and LAND are
+    taken (each DO_SET_MODE acknowledged twice, ACCEPTED both times) but arming in them is refused in PX4's
+    words; armed in AUTO.TAKEOFF the vehicle takes off to MIS_TAKEOFF_ALT and holds there; landed by AUTO.LAND
+    and disarmed, it is back in Hold."""
+    nan = math.nan
+    with lockstep_bridge(380, tmp_path) as (c, _):
+        assert c.attach(RATE_HZ) == ACCEPTED
+        tick = c.next_tick()
+        no_stream = lambda t: c.answer_attitude(t, nan, 0.0, 0.0, nan)  # noqa: E731 - answers, proves nothing
+        for mode in (OFFBOARD, LAND):
+            acks, tick = _select(c, tick, mode, no_stream)
+            assert acks == [ACCEPTED, ACCEPTED] and c.mode() == mode
+            assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == TEMPORARILY_REJECTED
+            tick = fly(c, tick, 0.1, no_stream)  # the STATUSTEXT goes out with the next tick's telemetry
+            assert c.statustext[-1] == "Arming denied: Resolve system health failures first"
+            assert not c.armed()
+        acks, tick = _select(c, tick, TAKEOFF, no_stream)
+        assert acks == [ACCEPTED, ACCEPTED] and not c.armed()
+        tick = _arm_and_climb_into_hold(c, tick)
+        assert c.mode() == HOLD and c.armed()
+        assert tick.position_ned[2] == pytest.approx(-c.param("MIS_TAKEOFF_ALT"), abs=0.2)
+        assert "Using default takeoff altitude: 2.5 m" in c.statustext
+        assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 6) == ACCEPTED  # AUTO.LAND, then disarmed on the ground
+        for _ in range(round(20 * RATE_HZ)):
+            c.answer_hold(tick)
+            tick = c.next_tick()
+            if not c.armed():
+                break
+        tick = fly(c, tick, 1.1, c.answer_hold)  # the next 1 Hz HEARTBEAT
+        assert not c.armed() and c.mode() == HOLD  # not LAND, which prevents arming: the last mode that can arm
+
+
+def test_px4_1_13_refuses_offboard_with_no_stream_even_disarmed(tmp_path: Path) -> None:
+    """Before UserModeIntention (PX4 <= 1.13) the OFFBOARD check ran whatever the arming state."""
+    with lockstep_bridge(386, tmp_path, "--px4-version", "1.13") as (c, _):
+        c.wait_heartbeat()
+        refused_twice(c)
+
+
+def test_a_nav_takeoff_while_disarmed_waits_for_arming(tmp_path: Path) -> None:
+    """PX4 >= 1.14 takes NAV_TAKEOFF disarmed (one ACK, Commander's; mode AUTO.TAKEOFF) and climbs once armed,
+    as real SIH did (``tests_real_sitl/test_px4.py``, NAV_TAKEOFF)."""
+    nan = math.nan
+    with lockstep_bridge(387, tmp_path) as (c, _):
+        assert c.attach(RATE_HZ) == ACCEPTED
+        tick = c.next_tick()
+        assert c.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan) == ACCEPTED
+        tick = c.fly_until_mode(tick, TAKEOFF, c.answer_hold, RATE_HZ)
+        tick = fly(c, tick, 2.0, c.answer_hold)
+        assert not c.armed() and tick.position_ned[2] == pytest.approx(0.0, abs=0.01)  # nothing until armed
+        tick = _arm_and_climb_into_hold(c, tick)
+        assert c.mode() == HOLD and tick.position_ned[2] == pytest.approx(-2.5, abs=0.2)

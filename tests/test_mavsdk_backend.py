@@ -61,7 +61,8 @@ def test_auto_flight_through_mavsdk_reaches_the_height_holds_it_and_lands(tmp_pa
     modes_seen = [e["to"] for e in log.events if e["event"] == "mode"]
     assert "AUTO.TAKEOFF" in modes_seen and "OFFBOARD" in modes_seen and "AUTO.LAND" in modes_seen
     assert not any(m.startswith("UNKNOWN") for m in modes_seen)  # no HEARTBEAT made up before MAVSDK knew
-    assert flown["vehicle_final"] == {"mode": "AUTO.LAND", "armed": False, "landed": True, "crashed": False,
+    # disarmed, PX4 is back in the last mode chosen that can arm (LAND cannot), as real PX4 sat after a flight
+    assert flown["vehicle_final"] == {"mode": "OFFBOARD", "armed": False, "landed": True, "crashed": False,
                                       "offboard_requests_after_override": 0}
     assert flown["link"]["mavsdk_resend_stops"] == 0 and flown["link"]["untranslated"] == 0
     wire = flown["bridge"]["setpoint_response_ms"]  # measured on the bridge's side of the wire

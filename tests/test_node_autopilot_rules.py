@@ -59,7 +59,8 @@ def test_a_flight_ends_at_rest_before_the_hand_back(tmp_path: Path) -> None:
     assert events(log, "at_rest")[0]["at_rest"]
     last = log.steps[-1]
     assert sum(v * v for v in last["state"][3:6]) ** 0.5 < 0.2
-    assert result["outcome"]["reason"] == "done" and result["vehicle_final"]["mode"] == "AUTO.LAND"
+    # disarmed, PX4 is back in the last mode chosen that can arm (LAND cannot)
+    assert result["outcome"]["reason"] == "done" and result["vehicle_final"]["mode"] == "OFFBOARD"
 
 
 def test_hover_estimate_does_not_learn_on_the_ground(tmp_path: Path) -> None:

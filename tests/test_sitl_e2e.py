@@ -44,7 +44,8 @@ def test_paper_helix_over_mavlink_matches_the_offline_run(tmp_path: Path) -> Non
         assert over_mavlink <= phase["pos_err_rms_m"] * 1.10 + 0.005, (name, over_mavlink, phase["pos_err_rms_m"])
         assert over_mavlink >= phase["pos_err_rms_m"] * 0.90 - 0.005, (name, over_mavlink, phase["pos_err_rms_m"])
     assert flown["outcome"]["reason"] == "done"
-    assert flown["vehicle_final"] == {"mode": "AUTO.LAND", "armed": False, "landed": True, "crashed": False,
+    # disarmed, PX4 is back in the last mode chosen that can arm (LAND cannot), as real PX4 sat after a flight
+    assert flown["vehicle_final"] == {"mode": "OFFBOARD", "armed": False, "landed": True, "crashed": False,
                                       "offboard_requests_after_override": 0}
     assert flown["link"]["lockstep"] and flown["link"]["nonfinite_setpoints_blocked"] == 0
     assert Path(flown["logs"]["tlog"]).stat().st_size > 0
@@ -56,7 +57,8 @@ def test_paper_helix_over_mavlink_matches_the_offline_run(tmp_path: Path) -> Non
     events = [e for e in read_flight_log(flown["logs"]["flight_log"]).events if e["event"] == "timing"]
     assert [e["control_hz"] for e in events] == [200.0, LOCKSTEP_MONITOR_HZ], events
     sim_s = flown["bridge"]["sim_time_s"]
-    landing_s = sim_s - float(flown["bridge"]["events"][-2].split()[0])  # from the LAND command to the end
+    (land,) = [e for e in flown["bridge"]["events"] if "mode AUTO.LAND" in e]
+    landing_s = sim_s - float(land.split()[0])  # from the LAND command to the end
     assert landing_s > 10.0, flown["bridge"]["events"]
     at_full_rate = sim_s * 200.0
     assert lock["ticks"] < at_full_rate - landing_s * (200.0 - LOCKSTEP_MONITOR_HZ) * 0.9, (lock, sim_s, landing_s)

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard.onboard import exit_codes
 from tests_real_sitl.conftest import Sitl
@@ -287,3 +288,44 @@ def test_mavsdk_backend_fault_plan_through_the_failure_plugin(px4, tmp_path: Pat
         assert [r["what"] for r in node.events("fault_plan")][:2] == ["fired", "ended"]
     finally:
         node.stop()
+
+
+@pytest.mark.parametrize("takeoff_by", ["DO_SET_MODE", "NAV_TAKEOFF"])
+def test_disarmed_px4_takes_any_mode_and_checks_it_when_arming(px4, takeoff_by: str) -> None:
+    """What the bridge's PX4 (>= 1.14) copies (``tests/test_bridge_px4.py``, the same name): disarmed, PX4
+    takes OFFBOARD with no setpoint stream and AUTO.LAND, acknowledging each DO_SET_MODE twice (its MAVLink
+    receiver, then Commander), and refuses to arm in them; AUTO.TAKEOFF, chosen or set by a NAV_TAKEOFF
+    (one ACK: Commander's), takes off to MIS_TAKEOFF_ALT once armed; landed by AUTO.LAND and disarmed it is
+    back in Hold, the last mode chosen that can arm."""
+    _, pilot = px4
+    pilot.wait("local position", lambda: pilot.position is not None, 120.0)
+    time.sleep(8.0)  # the estimator settles; arming is refused before it
+    for mode in ("OFFBOARD", "AUTO.LAND", "AUTO.TAKEOFF"):
+        with pilot.lock:
+            first = len(pilot.acks)
+        if mode == "AUTO.TAKEOFF" and takeoff_by == "NAV_TAKEOFF":
+            nan = float("nan")
+            assert pilot.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan) == 0
+            pilot.wait("AUTO.TAKEOFF shown", lambda: pilot.mode == "AUTO.TAKEOFF", 3.0)
+            assert not pilot.armed
+            break
+        number = pilot.modes[mode]
+        pilot.conn.mav.command_long_send(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0,
+                                         mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, (number >> 16) & 0xFF,
+                                         (number >> 24) & 0xFF, 0, 0, 0, 0)
+        pilot.wait(f"{mode} shown", lambda m=mode: pilot.mode == m, 3.0)
+        time.sleep(0.5)
+        with pilot.lock:
+            acks = [result for command, result in pilot.acks[first:] if command == mavlink.MAV_CMD_DO_SET_MODE]
+        assert acks == [0, 0], (mode, acks)
+        if mode != "AUTO.TAKEOFF":
+            assert pilot.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 1  # TEMPORARILY_REJECTED
+            pilot.wait("the reason", lambda: any("Resolve system health failures" in t for t in pilot.statustext), 3.0)
+            assert not pilot.armed
+    ground = pilot.altitude
+    assert pilot.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
+    pilot.wait("takeoff into Hold", lambda: pilot.mode == "AUTO.LOITER", 30.0)
+    assert pilot.altitude - ground > 1.8  # MIS_TAKEOFF_ALT 2.5 m, as SIH's drifting height reports it
+    pilot.land()
+    time.sleep(1.5)  # the next 1 Hz HEARTBEAT
+    assert not pilot.armed and pilot.mode == "AUTO.LOITER"
