@@ -11,10 +11,11 @@ import pytest
 
 from rasmc_offboard.core.profile import load_profile
 from rasmc_offboard.core.scenario import load_scenario
-from rasmc_offboard.core.types import VehicleState
+from rasmc_offboard.core.types import ControlInput, VehicleState
 from rasmc_offboard.onboard.control_tick import ControlTick
 from rasmc_offboard.onboard.flight_log import FlightLog, read_flight_log
 from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
+from sim_bridge.plant import make_plant
 
 PROFILE = load_profile("paper_tuned")
 
@@ -94,11 +95,11 @@ def test_after_the_trajectory_the_reference_brakes_to_rest_continuously(log: Fli
 def test_proof_of_life_is_level_at_the_current_heading_idle_on_the_ground_and_hover_in_the_air(
         log: FlightLog) -> None:
     ct = tick(log)
-    ground = ct.proof_of_life(VehicleState(psi=0.7), airborne=False)
-    air = ct.proof_of_life(VehicleState(psi=0.7), airborne=True)
+    ground = ct.proof_of_life(0.0, VehicleState(psi=0.7), airborne=False)
+    air = ct.proof_of_life(0.0, VehicleState(psi=0.7), airborne=True)
     assert (ground.thrust, ground.roll, ground.pitch, ground.yaw) == (0.0, 0.0, 0.0, 0.7)
     assert air.thrust == ct.hover.hover
-    assert ct.proof_of_life(None, airborne=True).yaw == 0.0  # no state: nothing better than heading 0
+    assert ct.proof_of_life(0.0, None, airborne=True).yaw == 0.0  # no state: nothing better than heading 0
 
 
 def test_the_hover_thrust_estimate_learns_only_in_control_airborne_and_in_the_nodes_mode(log: FlightLog) -> None:
@@ -134,3 +135,40 @@ def test_with_the_prediction_on_half_the_response_is_predicted_and_the_gains_fit
     log.close()
     fits = [e for e in read_flight_log(log.path).events if e["event"] == "position_loop_fit"]
     assert [e["predicted_s"] for e in fits] == pytest.approx([0.175, 0.0])
+
+
+@pytest.mark.parametrize("held", [True, False])
+@pytest.mark.parametrize(("plant_kind", "profile_name", "roll_nm"),
+                         [("paper", "paper_tuned", 2.0), ("f450", "f450", 0.05)])
+def test_with_torque_setpoints_the_proof_of_life_holds_the_vehicle_level(log: FlightLog, held: bool, plant_kind: str,
+                                                                         profile_name: str, roll_nm: float) -> None:
+    """From PX4's OFFBOARD ACK to the HEARTBEAT that shows it (up to 1 s) the autopilot flies the proof of life.
+    Under a constant roll torque (paper vehicle 2 N m; F450 0.05 N m, a 3 mm offset of its centre of mass) a
+    second of it keeps the vehicle within 0.03 rad of level; zero torque (``held=False``: what the node sent
+    before) lets it roll past 0.5 rad. ``pytest -s`` prints the worst roll."""
+    profile = load_profile(profile_name)
+    hover = HoverThrustEstimator(profile.vehicle.hover_thrust_normalised, profile.vehicle.gravity_mps2)
+    ct = ControlTick(profile, load_scenario("hover"), "rasmc", "actuator", hover, log)
+    plant = make_plant(plant_kind, profile)
+    plant.reset((0.0, 0.0, 2.5), 0.3)
+    tmax, rate = profile.limits.torque_max_nm, profile.loops.attitude_hz
+    hover_n = profile.vehicle.mass_kg * profile.vehicle.gravity_mps2
+    worst = 0.0
+    for k in range(round(rate)):  # one second of ticks
+        state = plant.true_state()
+        sp = ct.proof_of_life(k / rate, state, airborne=True)
+        assert sp.thrust == ct.hover.hover and sp.roll == sp.pitch == 0.0 and sp.yaw == pytest.approx(state.psi)
+        torque = [sp.torque[i] * tmax[i] if held else 0.0 for i in range(3)]
+        plant.advance(ControlInput(hover_n, torque[0] + roll_nm, torque[1], torque[2]), round(1.0 / (rate * plant.dt)))
+        worst = max(worst, abs(plant.true_state().phi), abs(plant.true_state().theta))
+    print(f"{plant_kind}, {roll_nm} N m, {'held level' if held else 'zero torque'}: worst tilt {worst:.3f} rad")
+    assert worst < 0.03 if held else worst > 0.5
+
+
+def test_the_level_hold_acts_only_in_the_air_and_not_with_attitude_setpoints(log: FlightLog) -> None:
+    tilted = VehicleState(phi=0.2, p=0.5, psi=0.1)
+    actuator = tick(log, "hover", "actuator")
+    assert actuator.proof_of_life(0.0, tilted, airborne=False).torque == (0.0, 0.0, 0.0)  # idle on the ground
+    roll = actuator.proof_of_life(0.005, tilted, airborne=True).torque[0]
+    assert roll < -0.01  # against the tilt and the rate
+    assert tick(log, "hover", "attitude").proof_of_life(0.0, tilted, airborne=True).torque == (0.0, 0.0, 0.0)

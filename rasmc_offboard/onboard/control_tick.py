@@ -13,12 +13,13 @@ safety checks run here), ``setpoint``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from rasmc_offboard.core.controllers.factory import make_controller
+from rasmc_offboard.core.controllers.pid import PidAttitude
 from rasmc_offboard.core.profile import Profile
 from rasmc_offboard.core.scenario import Scenario
 from rasmc_offboard.core.trajectories import make_trajectory
@@ -87,6 +88,16 @@ class ControlTick:
         attitude = profile.controllers.pid.attitude
         self.rate_command = RateCommand(profile.controllers.rasmc.attitude.c if controller == "rasmc" else
                                         attitude.attitude_p, attitude.rate_max_rad_s, 1.0 / profile.loops.position_hz)
+        # With torque setpoints the autopilot flies the proof of life as soon as it takes OFFBOARD, and PX4
+        # shows OFFBOARD in its next 1 Hz HEARTBEAT only: zero torque would leave the attitude open loop for
+        # up to a second. So it is held level in the air by the profile's PX4-style attitude loop, without
+        # its rate integral: the node cannot tell when that second begins (a pilot selects OFFBOARD), and an
+        # integral would wind up meanwhile on the tilt the autopilot itself flies.
+        pid = profile.controllers.pid
+        self.level_hold = (PidAttitude(replace(pid, attitude=replace(pid.attitude, rate_i=(0.0, 0.0, 0.0))),
+                                       profile.vehicle.inertia_kgm2, profile.limits.torque_max_nm,
+                                       profile.loops.attitude_hz)
+                           if setpoint == "actuator" else None)
         self.position_period_ms = round(1000.0 / profile.loops.position_hz)
         self.angle_boost = False  # ArduPilot ATC_ANGLE_BOOST: it divides our throttle by cos(tilt) itself
         self.t0_ms: int | None = None  # the trajectory clock's zero: the first tick in control
@@ -227,15 +238,24 @@ class ControlTick:
             row["predicted"] = [p.x, p.y, p.vx, p.vy, *self.predictor.disturbance]
         return sp, row
 
-    def proof_of_life(self, state: VehicleState | None, airborne: bool) -> Setpoint:
-        """Level at the current heading: idle on the ground, hover thrust in the air."""
+    def proof_of_life(self, time_s: float, state: VehicleState | None, airborne: bool) -> Setpoint:
+        """Level at the current heading: idle on the ground, hover thrust in the air; with torque setpoints,
+        in the air, the torques that hold it level (``level_hold``), and none on the ground."""
         yaw = state.psi if state is not None else 0.0
         thrust = self.hover.hover if airborne else 0.0
         self.last_thrust_norm = thrust
         level = AttitudeTarget(0.0, 0.0, 0.0, yaw)
         rates = self.rate_command.body_rates(state, level) if state is not None and self.setpoint_kind == "rates" \
             else (0.0, 0.0, 0.0)
-        return Setpoint(self.setpoint_kind, thrust, 0.0, 0.0, yaw, rates=rates)
+        torque = (0.0, 0.0, 0.0)
+        if self.level_hold is not None:
+            if state is not None and airborne:
+                held = self.level_hold.update(time_s, state, level)
+                tmax = self.profile.limits.torque_max_nm
+                torque = (held.roll / tmax[0], held.pitch / tmax[1], held.yaw / tmax[2])
+            else:
+                self.level_hold.reset()  # the rate filter starts afresh after the ground or a telemetry gap
+        return Setpoint(self.setpoint_kind, thrust, 0.0, 0.0, yaw, torque=torque, rates=rates)
 
     def learn_hover(self, time_boot_ms: int, vz_ned: float, attitude: tuple[float, ...] | None, *,
                     in_control: bool, airborne: bool, in_node_mode: bool) -> None:

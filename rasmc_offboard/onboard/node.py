@@ -264,7 +264,7 @@ class OffboardNode:
             assert self.last_setpoint is not None
             sp = self.last_setpoint
         else:
-            sp = self.control.proof_of_life(state, status.armed and not status.on_ground)
+            sp = self.control.proof_of_life(msg.time_boot_ms / 1000.0, state, status.armed and not status.on_ground)
         if not self.streaming:
             return
         ready = self.phase not in (Phase.CONNECTING, Phase.WAITING_HEALTHY)
