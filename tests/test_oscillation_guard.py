@@ -52,3 +52,50 @@ def test_attitude_response_fit_recovers_lag_and_delay() -> None:
     assert response is not None and response.source == "fitted"
     assert response.lag_s == pytest.approx(lag, abs=0.021) and response.delay_s == pytest.approx(delay, abs=0.021)
     assert fit(t, np.zeros_like(commanded), measured) is None  # nothing commanded: nothing to learn
+
+
+def _scanning_guard(max_rad: float, min_hz: float, window_s: float):
+    """The guard as it was before its running extremes: the whole window scanned every sample."""
+    from collections import deque
+
+    from rasmc_offboard.core.safety import _crossings
+
+    samples: deque = deque()
+    min_crossings = math.ceil(2.0 * min_hz * window_s)
+
+    def update(t: float, roll: float, pitch: float) -> str | None:
+        samples.append((t, roll, pitch))
+        while samples[0][0] < t - window_s:
+            samples.popleft()
+        if t - samples[0][0] < 0.95 * window_s:
+            return None
+        for axis, name in ((1, "roll"), (2, "pitch")):
+            values = [s[axis] for s in samples]
+            swing = max(values) - min(values)
+            if swing > max_rad:
+                crossings = _crossings(values, sum(values) / len(values), swing / 4.0)
+                if crossings >= min_crossings:
+                    return f"{name} oscillation {swing:.2f} rad peak to peak at {crossings / (2.0 * window_s):.1f} Hz"
+        return None
+
+    return update
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_running_extremes_decide_exactly_as_scanning_the_window_did(seed: int) -> None:
+    """Random walks with bursts of oscillation, repeated samples and uneven ticks: the guard fires at the
+    same sample with the same swing and rate as the full scan of every window."""
+    rng = random.Random(seed)
+    guard, scan = OscillationGuard(0.4, 0.4, 2.0), _scanning_guard(0.4, 0.4, 2.0)
+    t, roll, pitch = 0.0, 0.0, 0.0
+    for _ in range(4000):
+        t += rng.choice((0.005, 0.005, 0.01, 0.02))
+        burst = 0.35 * math.sin(2 * math.pi * 0.9 * t) if (t // 5.0) % 3 == 2 else 0.0
+        roll = roll * 0.99 + rng.gauss(0.0, 0.01) if rng.random() > 0.05 else roll  # sometimes repeated
+        pitch = 0.98 * pitch + rng.gauss(0.0, 0.02)
+        got, want = guard.update(t, roll + burst, pitch), scan(t, roll + burst, pitch)
+        assert (got is None) == (want is None), (t, got, want)
+        if got is not None:
+            assert got.startswith(want), (got, want)
+            return
+    pytest.fail("no burst tripped the guard: the test exercised only the quiet case")

@@ -80,6 +80,10 @@ class OscillationGuard:
     at least ``2 * min_hz * window_s`` crossings of the window's mean. A circle's tilt turns
     slowly (one period of the circle); a limit cycle (measured on real PX4 and ArduCopter:
     0.8-1 Hz, +-0.3-0.6 rad) crosses its mean several times a window.
+
+    Called on every position-loop tick, so the peak to peak comes from a running maximum and
+    minimum per axis (``_Extremes``), and the window is scanned for crossings only once the swing is
+    large: 2-3 against 27-90 µs an update with 200-800 samples in the window.
     """
 
     def __init__(self, max_rad: float, min_hz: float, window_s: float) -> None:
@@ -87,25 +91,61 @@ class OscillationGuard:
         self.min_crossings = math.ceil(2.0 * min_hz * window_s)
         self.window_s = window_s
         self._samples: deque[tuple[float, float, float]] = deque()
+        self._extremes = (_Extremes(), _Extremes())  # roll, pitch
+        self._count = 0  # samples ever taken: the newest one's index
 
     def update(self, t: float, roll: float, pitch: float) -> str | None:
         samples = self._samples
         samples.append((t, roll, pitch))
+        self._count += 1
+        for extremes, value in zip(self._extremes, (roll, pitch), strict=True):
+            extremes.push(self._count, value)
         while samples[0][0] < t - self.window_s:
             samples.popleft()
+        oldest = self._count - len(samples) + 1
+        for extremes in self._extremes:
+            extremes.drop_before(oldest)
         if t - samples[0][0] < 0.95 * self.window_s:
             return None
-        for axis, name in ((1, "roll"), (2, "pitch")):
-            values = [s[axis] for s in samples]
-            swing = max(values) - min(values)
+        for axis, name, extremes in ((1, "roll", self._extremes[0]), (2, "pitch", self._extremes[1])):
+            swing = extremes.swing()
             if swing <= self.max_rad:
                 continue
+            values = [s[axis] for s in samples]
             crossings = _crossings(values, sum(values) / len(values), swing / 4.0)
             if crossings >= self.min_crossings:
                 hz = crossings / (2.0 * self.window_s)
                 return (f"{name} oscillation {swing:.2f} rad peak to peak at {hz:.1f} Hz over {self.window_s:g} s "
                         f"(limit {self.max_rad:g} rad)")
         return None
+
+
+class _Extremes:
+    """Maximum and minimum of a sliding window in amortised O(1): each deque keeps, oldest first, the
+    (index, value) samples that can still become the extreme (a newer, larger value makes older,
+    smaller ones useless)."""
+
+    def __init__(self) -> None:
+        self._high: deque[tuple[int, float]] = deque()
+        self._low: deque[tuple[int, float]] = deque()
+
+    def push(self, index: int, value: float) -> None:
+        while self._high and self._high[-1][1] <= value:
+            self._high.pop()
+        self._high.append((index, value))
+        while self._low and self._low[-1][1] >= value:
+            self._low.pop()
+        self._low.append((index, value))
+
+    def drop_before(self, index: int) -> None:
+        """Forget the samples older than ``index`` (they left the window)."""
+        while self._high[0][0] < index:
+            self._high.popleft()
+        while self._low[0][0] < index:
+            self._low.popleft()
+
+    def swing(self) -> float:
+        return self._high[0][1] - self._low[0][1]
 
 
 def _crossings(values: list[float], mean: float, band: float) -> int:
