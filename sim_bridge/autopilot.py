@@ -115,6 +115,11 @@ class Counters:
     events: list[str] = field(default_factory=list)
 
 
+def default_takeoff_text(alt_m: float) -> str:
+    """PX4's STATUSTEXT when a takeoff flies ``MIS_TAKEOFF_ALT`` (navigator/takeoff.cpp)."""
+    return f"Using default takeoff altitude: {alt_m:.1f} m"
+
+
 def true_mass_gravity(kind: str, profile: Profile) -> tuple[float, float]:
     """The simulated vehicle's real mass and gravity (for the true hover thrust)."""
     if kind == "f450" and profile.plant.f450 is not None:
@@ -173,7 +178,7 @@ class Autopilot:
         self._plant_offset_steps = 0  # bridge steps minus plant steps (ground holds and resets)
         self.counters = Counters()
         self.mode: Mode = personality.by_name(personality.initial_mode)
-        self.after_disarm: Mode = self.mode  # PX4 returns to it when disarmed (``_user_chose``)
+        self.after_disarm: Mode = self.mode  # PX4 returns to it when disarmed (``_choose``)
         self.activity = self.mode.behaviour  # ArduPilot flies TAKEOFF while its mode stays GUIDED
         self.armed = False
         self.crashed = False
@@ -300,19 +305,25 @@ class Autopilot:
         return self.personality.is_px4 and self.px4_version <= (1, 13)
 
     @property
-    def takes_any_mode_now(self) -> bool:
-        """PX4 from 1.14 takes any mode while disarmed (``commander/UserModeIntention.cpp``: "Always allow
-        mode change while disarmed") and checks the mode when arming instead. Real PX4 SIH (v1.18-dev) took
-        OFFBOARD with no setpoint stream, AUTO.TAKEOFF, AUTO.LAND, AUTO.RTL and POSCTL disarmed, then refused
-        to arm in OFFBOARD and AUTO.LAND, and took off when armed in AUTO.TAKEOFF (docs/real-sitl.md)."""
-        return self.personality.is_px4 and self.px4_version >= (1, 14) and not self.armed
+    def px4_user_mode_intention(self) -> bool:
+        """PX4 from 1.14 (``commander/UserModeIntention.cpp``): any mode is taken while disarmed ("Always
+        allow mode change while disarmed"), the mode is checked when arming instead, and failsafes act only
+        armed. Real PX4 SIH (v1.18-dev) took OFFBOARD with no setpoint stream, AUTO.TAKEOFF, AUTO.LAND,
+        AUTO.RTL and POSCTL disarmed, then refused to arm in OFFBOARD and AUTO.LAND, and took off when armed
+        in AUTO.TAKEOFF (docs/real-sitl.md)."""
+        return self.personality.is_px4 and self.px4_version >= (1, 14)
 
-    def _user_chose(self, mode: Mode) -> None:
-        """PX4 keeps the user's last choice of a mode that can arm and returns to it when disarmed; a mode
-        that prevents arming (AUTO.LAND, AUTO.RTL: ``mode_requirements.cpp``) is not kept
-        (``UserModeIntention.cpp``). Real SIH, landed by AUTO.LAND after a takeoff: disarmed in AUTO.LOITER."""
+    @property
+    def takes_any_mode_now(self) -> bool:
+        return self.px4_user_mode_intention and not self.armed
+
+    def _choose(self, mode: Mode, why: str) -> None:
+        """The user (a command, the RC) chose ``mode``: enter it, and keep it as the mode PX4 returns to when
+        disarmed unless it prevents arming (AUTO.LAND, AUTO.RTL: ``mode_requirements.cpp``;
+        ``UserModeIntention.cpp``). Real SIH, landed by AUTO.LAND after a takeoff: disarmed in AUTO.LOITER."""
         if mode.behaviour not in (Behaviour.LAND, Behaviour.RETURN):
             self.after_disarm = mode
+        self._enter(mode, why)
 
     def set_mode(self, mode: Mode) -> int:
         if mode.behaviour == Behaviour.OFFBOARD and self.pilot_override:
@@ -324,9 +335,8 @@ class Autopilot:
                 return TEMPORARILY_REJECTED
         if self.crashed and mode.behaviour != Behaviour.MANUAL:
             return TEMPORARILY_REJECTED
-        self._user_chose(mode)
         self._takeoff_on_arming = None
-        self._enter(mode, "commanded")
+        self._choose(mode, "commanded")
         if mode.behaviour == Behaviour.TAKEOFF and self.armed:
             self._start_takeoff(self.params["MIS_TAKEOFF_ALT"] if self.personality.is_px4 else 2.5)
         return ACCEPTED
@@ -354,7 +364,7 @@ class Autopilot:
             alt, self._takeoff_on_arming = self._takeoff_on_arming, None
             if alt is None:
                 alt = self.params["MIS_TAKEOFF_ALT"]
-                self.say(6, f"Using default takeoff altitude: {alt:.1f} m")
+                self.say(6, default_takeoff_text(alt))
             self._start_takeoff(alt)
         return ACCEPTED
 
@@ -381,8 +391,7 @@ class Autopilot:
             usable = altitude_m is not None and math.isfinite(altitude_m) and altitude_m >= 0.5
             alt = altitude_m if usable else 2.5  # type: ignore[assignment]
         if self.personality.is_px4:
-            self._user_chose(self.personality.by_name("AUTO.TAKEOFF"))  # a command is the user's choice
-            self._enter(self.personality.by_name("AUTO.TAKEOFF"), "takeoff")
+            self._choose(self.personality.by_name("AUTO.TAKEOFF"), "takeoff")  # a command is the user's choice
             if not self.armed:  # PX4 >= 1.14: the takeoff waits for arming (real SIH: ACCEPTED, then climbed)
                 self._takeoff_on_arming = alt
                 return ACCEPTED
@@ -402,8 +411,7 @@ class Autopilot:
     def land(self) -> int:
         if self.crashed:
             return TEMPORARILY_REJECTED
-        self._user_chose(self.personality.by_name(self.personality.land_mode))  # a command is the user's choice
-        self._enter(self.personality.by_name(self.personality.land_mode), "land")
+        self._choose(self.personality.by_name(self.personality.land_mode), "land")  # a command is the user's choice
         return ACCEPTED
 
     def inject_failure(self, unit: int, kind: int, instance: int) -> int:
@@ -475,14 +483,13 @@ class Autopilot:
             name = ps.mode if self.personality.is_px4 else {"POSCTL": "LOITER", "ALTCTL": "ALT_HOLD",
                                                              "AUTO.LOITER": "LOITER", "AUTO.LAND": "LAND"}.get(
                                                                  ps.mode, "STABILIZE")
-            self._user_chose(self.personality.by_name(name))
-            self._enter(self.personality.by_name(name), "pilot RC switch")
+            self._choose(self.personality.by_name(name), "pilot RC switch")
 
     def _failsafes(self) -> None:
         now = self.t
         in_offboard = self.mode.behaviour == Behaviour.OFFBOARD and self.activity == Behaviour.OFFBOARD
-        # PX4 >= 1.14 fails safe only armed: disarmed, SIH stayed in OFFBOARD with no stream (takes_any_mode_now)
-        if in_offboard and self.personality.is_px4 and (self.armed or self.px4_version <= (1, 13)):
+        # PX4 >= 1.14 fails safe only armed: disarmed, SIH stayed in OFFBOARD with no stream
+        if in_offboard and self.personality.is_px4 and (self.armed or not self.px4_user_mode_intention):
             last = self.setpoint_t
             if last is None or now - last > self.params["COM_OF_LOSS_T"]:
                 self.counters.failsafes += 1

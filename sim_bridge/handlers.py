@@ -220,7 +220,7 @@ class Handlers:
         else:
             default = ap.params["MIS_TAKEOFF_ALT"]
             above_home = now_above_home + default
-            notes.append((SEVERITY_INFO, f"Using default takeoff altitude: {default:.1f} m"))
+            notes.append((SEVERITY_INFO, ap_mod.default_takeoff_text(default)))
         if above_home < now_above_home:
             above_home = now_above_home
             notes.append((SEVERITY_CRITICAL, "Already higher than takeoff altitude"))

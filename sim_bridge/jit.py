@@ -2,11 +2,11 @@
 
 The first kernel a process loads (from the cache or compiled) sets Numba's CPU target up, and
 that imports ``scipy.linalg`` to look for a BLAS (``numba/np/linalg.py: ensure_blas``) when SciPy
-is installed, as the ``plot`` extra and rotorpy install it: 0.23 s of the bridge's 1 s start-up,
-for kernels that call no BLAS (no ``np.dot``, ``@`` or ``np.linalg`` in ``paper_plant.py`` or
-``f450_plant.py``). ``without_blas_search`` makes that search find nothing, and ``scipy.linalg``
-importable again afterwards, for whoever else needs it. (Numba imports ``scipy`` itself to check
-its version: 0.02 s.)
+is installed, as the ``plot`` extra and rotorpy install it: 0.2-0.3 s of the bridge's 1 s start-up
+(``scripts/plant_startup.py``), for kernels that call no BLAS (no ``np.dot``, ``@`` or ``np.linalg``
+in ``paper_plant.py`` or ``f450_plant.py``). ``without_blas_search`` makes that search find nothing,
+and ``scipy.linalg`` importable again afterwards, for whoever else needs it. (Numba imports ``scipy``
+itself to check its version: 0.02 s.)
 """
 
 from __future__ import annotations

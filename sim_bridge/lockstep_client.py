@@ -90,9 +90,12 @@ class LockstepClient:
         result, which is the answer; reading both leaves no stale ACK for the next request."""
         p = list(params) + [0.0] * (7 - len(params))
         self.mav.command_long_send(1, 1, command, 0, *p)
-        ack = self.reply(lambda m: m.get_type() == "COMMAND_ACK" and m.command == command)
+        def its_ack(m: mavlink.MAVLink_message) -> bool:
+            return m.get_type() == "COMMAND_ACK" and m.command == command
+
+        ack = self.reply(its_ack)
         if command == mavlink.MAV_CMD_DO_SET_MODE and self.wait_heartbeat().autopilot == mavlink.MAV_AUTOPILOT_PX4:
-            ack = self.reply(lambda m: m.get_type() == "COMMAND_ACK" and m.command == command)
+            ack = self.reply(its_ack)  # Commander's, after the receiver's
         return ack.result
 
     def reply(self, wanted: Callable[[mavlink.MAVLink_message], bool]) -> mavlink.MAVLink_message:

@@ -147,7 +147,7 @@ class PaperPlant:
 
     def _warm_up(self) -> None:
         """Load (or compile) the kernel now: the first call costs ~0.4 s, which must not land mid-flight
-        (and 0.23 s more when Numba looks for a BLAS: ``jit.py``)."""
+        (and 0.2-0.3 s more when Numba looks for a BLAS: ``jit.py``)."""
         with without_blas_search():
             _advance(self._s.copy(), 0, self.dt, 0, self._command, self._p, math.nan, self._dist, self._faults,
                      self._applied.copy(), self._accel.copy(), self._lumped_max.copy())

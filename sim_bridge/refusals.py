@@ -47,8 +47,7 @@ def arm_refusal(ap: Autopilot, arm: bool) -> str:
         why = "vehicle crashed"
     elif not ap.on_ground:
         why = "vehicle in air"
-    elif ap.mode.behaviour in (Behaviour.LAND, Behaviour.RETURN, Behaviour.OFFBOARD) and ap.personality.is_px4 \
-            and ap.px4_version >= (1, 14):
+    elif ap.mode.behaviour in (Behaviour.LAND, Behaviour.RETURN, Behaviour.OFFBOARD) and ap.px4_user_mode_intention:
         why = "Resolve system health failures first"  # PX4's own words, for a mode that cannot arm (SIH)
     elif ap.mode.behaviour in (Behaviour.LAND, Behaviour.RETURN):
         why = f"cannot arm in {ap.mode.name}"

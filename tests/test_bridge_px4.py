@@ -86,11 +86,16 @@ def test_signs_agree_with_px4(tmp_path: Path) -> None:
         assert tick.euler_ned[2] > 0.2  # +yaw turns clockwise seen from above (towards east)
 
 
+def mode_acks(c: LockstepClient, custom_mode: int) -> list[int]:
+    """DO_SET_MODE to ``custom_mode`` (main and sub mode from it): both of PX4's ACKs, in order."""
+    main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+    c.mav.command_long_send(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, main, sub, 0, 0, 0, 0)
+    return [c.reply(lambda m: m.get_type() == "COMMAND_ACK").result for _ in range(2)]
+
+
 def refused_twice(c: LockstepClient) -> None:
     """Ask for OFFBOARD; PX4 answers a refusal ACCEPTED then TEMPORARILY_REJECTED, and the mode stays."""
-    c.mav.command_long_send(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, 6, 0, 0, 0, 0, 0)
-    acks = [c.reply(lambda m: m.get_type() == "COMMAND_ACK").result for _ in range(2)]
-    assert acks == [ACCEPTED, TEMPORARILY_REJECTED]
+    assert mode_acks(c, OFFBOARD) == [ACCEPTED, TEMPORARILY_REJECTED]
     assert c.mode() != OFFBOARD  # a mode change would have sent a HEARTBEAT before the ACK
 
 
@@ -286,10 +291,8 @@ TAKEOFF = 33816576  # AUTO.TAKEOFF
 
 
 def _select(c: LockstepClient, tick: Tick, custom_mode: int, answer) -> tuple[list[int], Tick]:
-    """DO_SET_MODE to ``custom_mode`` (main, sub from it): both of PX4's ACKs, and the tick the HEARTBEAT shows it."""
-    main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
-    c.mav.command_long_send(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, main, sub, 0, 0, 0, 0)
-    acks = [c.reply(lambda m: m.get_type() == "COMMAND_ACK").result for _ in range(2)]
+    """``mode_acks``, and the tick whose HEARTBEAT shows the mode."""
+    acks = mode_acks(c, custom_mode)
     return acks, c.fly_until_mode(tick, custom_mode, answer, RATE_HZ)
 
 

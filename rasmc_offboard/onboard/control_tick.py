@@ -219,11 +219,10 @@ class ControlTick:
         thrust = self.hover.normalised(target.thrust_n, self.profile.vehicle.mass_kg)
         self.last_thrust_norm = thrust  # the estimators see the command as meant, derated or not
         sent = thrust * math.cos(state.phi) * math.cos(state.theta) if self.angle_boost else thrust
-        tmax = self.profile.limits.torque_max_nm
         k = derate
         rates = self.rate_command.body_rates(state, target) if self.setpoint_kind == "rates" else (0.0, 0.0, 0.0)
         sp = Setpoint(self.setpoint_kind, sent * k, target.roll, target.pitch, target.yaw,
-                      (k * torques.roll / tmax[0], k * torques.pitch / tmax[1], k * torques.yaw / tmax[2]), rates)
+                      self._normalised(torques, k), rates)
         ref = step.ref
         row = {
             "t": tau, "stopping": self.stop_from is not None, "state": list(state.as_tuple()),
@@ -250,12 +249,15 @@ class ControlTick:
         torque = (0.0, 0.0, 0.0)
         if self.level_hold is not None:
             if state is not None and airborne:
-                held = self.level_hold.update(time_s, state, level)
-                tmax = self.profile.limits.torque_max_nm
-                torque = (held.roll / tmax[0], held.pitch / tmax[1], held.yaw / tmax[2])
+                torque = self._normalised(self.level_hold.update(time_s, state, level))
             else:
                 self.level_hold.reset()  # the rate filter starts afresh after the ground or a telemetry gap
         return Setpoint(self.setpoint_kind, thrust, 0.0, 0.0, yaw, torque=torque, rates=rates)
+
+    def _normalised(self, torques: BodyTorques, scale: float = 1.0) -> tuple[float, float, float]:
+        """Torques as the actuator setpoint carries them: a share of the profile's limit per axis, times ``scale``."""
+        tmax = self.profile.limits.torque_max_nm
+        return (scale * torques.roll / tmax[0], scale * torques.pitch / tmax[1], scale * torques.yaw / tmax[2])
 
     def learn_hover(self, time_boot_ms: int, vz_ned: float, attitude: tuple[float, ...] | None, *,
                     in_control: bool, airborne: bool, in_node_mode: bool) -> None:
