@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from rasmc_offboard.core import config
-from rasmc_offboard.core.controllers.factory import CONTROLLERS
+from rasmc_offboard.core.controllers import CONTROLLERS
 from rasmc_offboard.core.scenario import PLANT_KINDS
 from rasmc_offboard.onboard import exit_codes
 
@@ -167,8 +167,7 @@ def cmd_fly(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.lab.experiment import metrics_table
-    from rasmc_offboard.lab.sitl import SitlError, SitlOptions, run_sitl
+    from rasmc_offboard.lab.sitl import SitlError, SitlOptions, run_sitl  # before the rest: run_sitl's docstring
 
     opts = SitlOptions(scenario=args.scenario, controller=args.controller, plant=args.plant, config=args.config,
                        instance=args.instance, realtime=args.realtime or args.backend == "mavsdk",
@@ -180,6 +179,8 @@ def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
     except SitlError as exc:
         print(f"rasmc-offboard sitl: {exc}", file=sys.stderr)
         return exit_codes.ERROR
+    from rasmc_offboard.lab.experiment import metrics_table
+
     if result.get("phases"):
         print(metrics_table([result]))
     link, final = result["link"], result["vehicle_final"]

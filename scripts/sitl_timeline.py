@@ -12,7 +12,6 @@ switches. ``--any-core`` leaves both processes free to run on any core instead o
 from __future__ import annotations
 
 import argparse
-import contextlib
 import resource
 import sys
 import tempfile
@@ -20,11 +19,12 @@ import time
 from pathlib import Path
 
 import rasmc_offboard.lab.sitl as sitl
+import rasmc_offboard.onboard.fly as fly
 
 
-def timed(phases: dict[str, float], name: str):
-    """``name`` of ``sitl`` wrapped so that its wall time is added to ``phases[name]``."""
-    inner = getattr(sitl, name)
+def timed(phases: dict[str, float], name: str, module=sitl):
+    """``name`` of ``module`` wrapped so that its wall time is added to ``phases[name]``."""
+    inner = getattr(module, name)
 
     def wrapper(*args, **kwargs):
         started = time.monotonic()
@@ -33,7 +33,7 @@ def timed(phases: dict[str, float], name: str):
         finally:
             phases[name] = phases.get(name, 0.0) + time.monotonic() - started
 
-    setattr(sitl, name, wrapper)
+    setattr(module, name, wrapper)
 
 
 def main() -> None:
@@ -45,10 +45,11 @@ def main() -> None:
     parser.add_argument("--any-core", action="store_true")
     args = parser.parse_args()
     if args.any_core:
-        sitl.one_core = contextlib.nullcontext
+        sitl.one_core = lambda bridge_pid: None
     phases: dict[str, float] = {}
-    for name in ("_wait_ready", "run_fly", "build_report"):
+    for name in ("_wait_ready", "build_report"):
         timed(phases, name)
+    timed(phases, "run_fly", fly)  # run_sitl imports it while the bridge starts
     for _ in range(args.flights):
         phases.clear()
         children, me = resource.getrusage(resource.RUSAGE_CHILDREN), resource.getrusage(resource.RUSAGE_SELF)

@@ -194,7 +194,9 @@ class Autopilot:
         self._stream_start: float | None = None
         self.hold_ref = Reference(x0, y0, self.ground_z, psi=scenario.initial.yaw_rad)
         self._takeoff_alt = 0.0
-        self._takeoff_on_arming: float | None = None  # a NAV_TAKEOFF's height while disarmed (PX4 >= 1.14)
+        # A NAV_TAKEOFF's height while disarmed (PX4 >= 1.14), and what PX4 says of it once armed
+        self._takeoff_on_arming: float | None = None
+        self._takeoff_notes: tuple[tuple[int, str], ...] = ()
         self._tip_since: float | None = None
         self.motor_fault: dict[int, str] = {}
         self._stuck: dict[int, float] = {}
@@ -335,23 +337,29 @@ class Autopilot:
                 return TEMPORARILY_REJECTED
         if self.crashed and mode.behaviour != Behaviour.MANUAL:
             return TEMPORARILY_REJECTED
-        self._takeoff_on_arming = None
+        self._takeoff_on_arming, self._takeoff_notes = None, ()
         self._choose(mode, "commanded")
         if mode.behaviour == Behaviour.TAKEOFF and self.armed:
             self._start_takeoff(self.params["MIS_TAKEOFF_ALT"] if self.personality.is_px4 else 2.5)
         return ACCEPTED
 
+    @property
+    def would_arm(self) -> bool:
+        """An arming request would pass the checks now (disarmed, not forced): on the ground, not crashed,
+        and in a mode that can arm (not LAND or RTL; PX4's OFFBOARD only with a fresh setpoint stream).
+        PX4 reports this as SYS_STATUS's pre-arm check bit (``telemetry.py``)."""
+        if self.crashed or not self.on_ground:
+            return False
+        b = self.mode.behaviour
+        if b in (Behaviour.LAND, Behaviour.RETURN):
+            return False
+        return not (b == Behaviour.OFFBOARD and self.personality.is_px4 and not self.offboard_stream_ok())
+
     def arm(self, force: bool) -> int:
         if self.armed:
             return ACCEPTED
-        if not force:
-            if self.crashed or not self.on_ground:
-                return TEMPORARILY_REJECTED
-            b = self.mode.behaviour
-            if b in (Behaviour.LAND, Behaviour.RETURN):
-                return TEMPORARILY_REJECTED
-            if b == Behaviour.OFFBOARD and self.personality.is_px4 and not self.offboard_stream_ok():
-                return TEMPORARILY_REJECTED
+        if not force and not self.would_arm:
+            return TEMPORARILY_REJECTED
         self.armed = True
         self.armed_at = self.t
         self.ever_airborne = False
@@ -362,9 +370,12 @@ class Autopilot:
         self._event("armed")
         if self.mode.behaviour == Behaviour.TAKEOFF:  # chosen disarmed (PX4 >= 1.14): armed, it takes off
             alt, self._takeoff_on_arming = self._takeoff_on_arming, None
+            notes, self._takeoff_notes = self._takeoff_notes, ()
             if alt is None:
                 alt = self.params["MIS_TAKEOFF_ALT"]
-                self.say(6, default_takeoff_text(alt))
+                notes = ((6, default_takeoff_text(alt)),)
+            for severity, text in notes:  # as PX4's navigator, when the takeoff starts (real SIH: at arming)
+                self.say(severity, text)
             self._start_takeoff(alt)
         return ACCEPTED
 
@@ -379,10 +390,10 @@ class Autopilot:
             self._enter(self.after_disarm, "disarmed: the user's mode")
         return ACCEPTED
 
-    def takeoff(self, altitude_m: float | None) -> int:
+    def takeoff(self, altitude_m: float | None, notes: tuple[tuple[int, str], ...] = ()) -> int:
         """NAV_TAKEOFF: ``altitude_m`` above home (None: the personality's default). PX4 flies the altitude
         as given (``handlers`` applied PX4's rules: AMSL, default, never down); ArduPilot's default replaces
-        anything below 0.5 m."""
+        anything below 0.5 m. ``notes``: (severity, STATUSTEXT) said when the takeoff starts, accepted."""
         if (not self.armed and not self.takes_any_mode_now) or self.crashed:
             return TEMPORARILY_REJECTED
         if self.personality.is_px4:
@@ -393,13 +404,15 @@ class Autopilot:
         if self.personality.is_px4:
             self._choose(self.personality.by_name("AUTO.TAKEOFF"), "takeoff")  # a command is the user's choice
             if not self.armed:  # PX4 >= 1.14: the takeoff waits for arming (real SIH: ACCEPTED, then climbed)
-                self._takeoff_on_arming = alt
+                self._takeoff_on_arming, self._takeoff_notes = alt, notes
                 return ACCEPTED
         elif self.mode.behaviour != Behaviour.OFFBOARD:
             return TEMPORARILY_REJECTED  # ArduPilot takes off only in GUIDED
         else:
             self.activity = Behaviour.TAKEOFF
             self._event("takeoff (GUIDED)")
+        for severity, text in notes:
+            self.say(severity, text)
         self._start_takeoff(alt)
         return ACCEPTED
 

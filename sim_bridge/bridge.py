@@ -206,13 +206,17 @@ class Bridge:
         self._send_statustexts()
 
     def _send_statustexts(self) -> None:
-        """What the autopilot said (refusals, takeoff and Return notices), on every link."""
+        """What the autopilot said (refusals, takeoff and Return notices): ArduPilot on every link, PX4 only
+        on a link a ground station's HEARTBEAT came from. Real PX4 sent none to the node, a MAV_TYPE
+        ONBOARD_CONTROLLER, on its onboard link, even for the arming it refused a pilot meanwhile
+        (``tests_real_sitl/test_px4.py``); its reasons reach a companion only as EVENT (410)."""
         texts = self.ap.statustexts
         while texts:
             severity, text = texts.pop(0)
             self._statustext_id = self._statustext_id % 65535 + 1
+            to = [ep for ep in self.endpoints if not self.ap.personality.is_px4 or ep.gcs_connected()]
             for msg in statustext_messages(severity, text, self._statustext_id):
-                for ep in self.endpoints:
+                for ep in to:
                     self._send(ep, msg)
 
     def _streams_due(self, step: int) -> None:

@@ -19,6 +19,7 @@ dialect does not know as ``unknown``. Nothing a peer sends can raise out of ``re
 from __future__ import annotations
 
 import ipaddress
+import math
 import socket
 import time
 from dataclasses import dataclass
@@ -27,6 +28,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 LOOPBACK = ("127.0.0.1", "::1")
 PEER_TIMEOUT_S = 10.0
+GCS_HEARTBEAT_TIMEOUT_S = 2.5  # PX4 telemetry_status HEARTBEAT_TIMEOUT_US
 MAX_DATAGRAM = 65535
 
 
@@ -57,6 +59,7 @@ class Endpoint:
         self.sock.setblocking(False)
         self.default_peer = ("127.0.0.1", default_port)
         self.peers: dict[tuple[str, int], float] = {}
+        self.gcs_heard_at = -math.inf  # monotonic time of the last HEARTBEAT of MAV_TYPE_GCS on this link
         self.counters = LinkCounters()
         # No file: frames are packed with ``encode`` and sent here, never through pymavlink's send().
         self._encoder = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
@@ -71,6 +74,16 @@ class Endpoint:
 
     def encode(self, msg: mavlink.MAVLink_message) -> bytes:
         return bytes(msg.pack(self._encoder))
+
+    def heard_heartbeat(self, mav_type: int) -> None:
+        if mav_type == mavlink.MAV_TYPE_GCS:
+            self.gcs_heard_at = time.monotonic()
+
+    def gcs_connected(self) -> bool:
+        """A ground station's HEARTBEAT came within PX4's ``HEARTBEAT_TIMEOUT_US`` (2.5 s, wall clock: a
+        ground station beats in real time while a lockstep flight runs faster). PX4 sends STATUSTEXT only
+        on such a link (``streams/STATUSTEXT.hpp``: ``is_gcs_connected()``)."""
+        return time.monotonic() - self.gcs_heard_at <= GCS_HEARTBEAT_TIMEOUT_S
 
     def destinations(self) -> list[tuple[str, int]]:
         now = time.monotonic()

@@ -86,7 +86,7 @@ class Handlers:
             "SET_MODE": self._set_mode_msg,
             "TIMESYNC": self._timesync,
             "PING": self._ping,
-            "HEARTBEAT": lambda *_: None,
+            "HEARTBEAT": lambda m, ep, _: ep.heard_heartbeat(m.type),
             "MISSION_REQUEST_LIST": self._mission_request_list,
             "MISSION_COUNT": self._mission_count,
             "MISSION_CLEAR_ALL": self._mission_clear_all,
@@ -224,11 +224,7 @@ class Handlers:
         if above_home < now_above_home:
             above_home = now_above_home
             notes.append((SEVERITY_CRITICAL, "Already higher than takeoff altitude"))
-        result = ap.takeoff(above_home)
-        if result == ACCEPTED:
-            for severity, text in notes:
-                ap.say(severity, text)
-        return result
+        return ap.takeoff(above_home, tuple(notes))
 
     def _set_mode_msg(self, m: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int]) -> None:
         """The deprecated SET_MODE message: no ACK on the wire, the HEARTBEAT shows the result."""

@@ -9,6 +9,7 @@ and positions here are MAVLink's (NED / FRD); convert with ``rasmc_offboard.core
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -44,10 +45,12 @@ class LockstepClient:
         self.timeout_s = timeout_s
         self.heartbeat: mavlink.MAVLink_heartbeat_message | None = None
         self.landed_state = 0
+        self.sys_status: mavlink.MAVLink_sys_status_message | None = None
         self.statustext: list[str] = []  # every STATUSTEXT so far, chunks joined
         self._chunks: dict[int, str] = {}
         self._position: mavlink.MAVLink_message | None = None
         self._pending_tick: mavlink.MAVLink_message | None = None  # a tick that arrived during command()
+        self._beat_at = -math.inf  # when it last sent its own HEARTBEAT
 
     def close(self) -> None:
         self.conn.close()
@@ -60,11 +63,16 @@ class LockstepClient:
         msg = self.conn.recv_match(blocking=True, timeout=self.timeout_s)
         if msg is None:
             raise BridgeTimeoutError(f"nothing from the bridge for {self.timeout_s} s")
+        if time.monotonic() - self._beat_at >= 1.0:  # as a ground station does: PX4 says its STATUSTEXTs only then
+            self._beat_at = time.monotonic()  # (after a frame came: udpin knows where to send only then)
+            self.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         kind = msg.get_type()
         if kind == "HEARTBEAT" and msg.get_srcComponent() == 1:
             self.heartbeat = msg
         elif kind == "EXTENDED_SYS_STATE":
             self.landed_state = msg.landed_state
+        elif kind == "SYS_STATUS":
+            self.sys_status = msg
         elif kind == "LOCAL_POSITION_NED":
             self._position = msg
         elif kind == "STATUSTEXT":
@@ -192,3 +200,9 @@ class LockstepClient:
 
     def armed(self) -> bool:
         return bool(self.wait_heartbeat().base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    def prearm_ok(self) -> bool | None:
+        """The latest SYS_STATUS's pre-arm check bit (PX4: arming would pass now); None before one came."""
+        status = self.sys_status
+        return None if status is None else bool(status.onboard_control_sensors_health
+                                                 & mavlink.MAV_SYS_STATUS_PREARM_CHECK)

@@ -84,7 +84,11 @@ class Telemetry:
                                                  ap.mode.custom_mode, status, 3)
 
     def sys_status(self, _: VehicleState) -> mavlink.MAVLink_message:
-        health = SENSORS if not self.ap.crashed else SENSORS & ~mavlink.MAV_SYS_STATUS_PREARM_CHECK
+        """The pre-arm check bit as PX4 (>= 1.14) sets it: clear while disarmed in a mode that cannot arm
+        (real SIH in AUTO.LAND), so a companion waiting for it does not ask to arm; always clear once crashed."""
+        ap = self.ap
+        unready = ap.crashed or (ap.px4_user_mode_intention and not ap.armed and not ap.would_arm)
+        health = SENSORS & ~mavlink.MAV_SYS_STATUS_PREARM_CHECK if unready else SENSORS
         return mavlink.MAVLink_sys_status_message(SENSORS, SENSORS, health, 200, 16200, 500 if self.ap.armed else 20,
                                                   90, 0, 0, 0, 0, 0, 0, 0, 0, 0)
 

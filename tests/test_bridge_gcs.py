@@ -34,6 +34,14 @@ class Gcs:
                                                dialect="common")
         self.texts: list[str] = []
         self._chunks: dict[int, str] = {}
+        self._beat_at = -math.inf
+
+    def _beat(self) -> None:
+        """A HEARTBEAT as MAV_TYPE_GCS once a second, as MAVProxy sends: PX4 says STATUSTEXT only then (from
+        the first frame heard on: udpin knows where to send only then)."""
+        if self.conn.clients and time.monotonic() - self._beat_at >= 1.0:  # mavutil udpin: its peers
+            self._beat_at = time.monotonic()
+            self.conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
 
     def _add(self, msg: mavlink.MAVLink_statustext_message) -> None:
         """Join MAVLink 2 chunks (a shared id; the last one shorter than 50), as QGroundControl does."""
@@ -49,6 +57,7 @@ class Gcs:
     def recv(self, kind: str, timeout_s: float = 10.0) -> mavlink.MAVLink_message:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
+            self._beat()
             msg = self.conn.recv_match(blocking=True, timeout=0.2)
             if msg is None:
                 continue
@@ -61,6 +70,7 @@ class Gcs:
     def command(self, command: int, *params: float) -> int:
         """The command's final answer: PX4 acknowledges a mode change twice, ACCEPTED first."""
         p = list(params) + [0.0] * (7 - len(params))
+        self._beat()
         self.conn.mav.command_long_send(1, 1, command, 0, *p)
         results = []
         while not results or results[-1] == ACCEPTED:
@@ -80,6 +90,7 @@ class Gcs:
                     return text
             if time.monotonic() > deadline:
                 raise AssertionError(f"no STATUSTEXT with {part!r}; got {self.texts}")
+            self._beat()
             msg = self.conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.2)
             if msg is not None:
                 self._add(msg)
@@ -100,9 +111,12 @@ def test_each_refusal_comes_with_its_reason_and_the_mission_is_empty() -> None:
             assert gcs.text_matching("DO_SET_SERVO") == "Command DO_SET_SERVO (183) is not supported"
             assert gcs.command(mavlink.MAV_CMD_INJECT_FAILURE, 101, 1, 1) == DENIED
             assert "SYS_FAILURE_EN is 0" in gcs.text_matching("Failure injection")
-            # NAV_TAKEOFF while disarmed is taken too: AUTO.TAKEOFF, the climb waits for arming (as on SIH)
+            # NAV_TAKEOFF while disarmed is taken too: AUTO.TAKEOFF, the climb (and what PX4 says of it, its
+            # default altitude) waits for arming, as on SIH
             assert gcs.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, math.nan) == ACCEPTED
-            assert gcs.text_matching("takeoff altitude") == "Using default takeoff altitude: 2.5 m"
+            gcs.recv("HEARTBEAT")
+            gcs.recv("HEARTBEAT")  # a second of the link's traffic, its STATUSTEXTs read
+            assert not any("takeoff altitude" in text for text in gcs.texts), gcs.texts
 
             gcs.conn.waypoint_request_list_send()  # MAVProxy's `wp list`
             count = gcs.recv("MISSION_COUNT")

@@ -317,15 +317,21 @@ def test_disarmed_px4_takes_any_mode_and_checks_it_when_arming(tmp_path: Path) -
         assert c.attach(RATE_HZ) == ACCEPTED
         tick = c.next_tick()
         no_stream = lambda t: c.answer_attitude(t, nan, 0.0, 0.0, nan)  # noqa: E731 - answers, proves nothing
+        tick = fly(c, tick, 0.5, no_stream)
+        assert c.prearm_ok() is True  # in Hold, as booted
         for mode in (OFFBOARD, LAND):
             acks, tick = _select(c, tick, mode, no_stream)
             assert acks == [ACCEPTED, ACCEPTED] and c.mode() == mode
+            tick = fly(c, tick, 0.5, no_stream)  # SYS_STATUS at 5 Hz
+            assert c.prearm_ok() is False  # real SIH cleared it in AUTO.LAND (tests_real_sitl/test_px4.py)
             assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == TEMPORARILY_REJECTED
             tick = fly(c, tick, 0.1, no_stream)  # the STATUSTEXT goes out with the next tick's telemetry
             assert c.statustext[-1] == "Arming denied: Resolve system health failures first"
             assert not c.armed()
         acks, tick = _select(c, tick, TAKEOFF, no_stream)
         assert acks == [ACCEPTED, ACCEPTED] and not c.armed()
+        tick = fly(c, tick, 0.5, no_stream)
+        assert c.prearm_ok() is True
         tick = _arm_and_climb_into_hold(c, tick)
         assert c.mode() == HOLD and c.armed()
         assert tick.position_ned[2] == pytest.approx(-c.param("MIS_TAKEOFF_ALT"), abs=0.2)
@@ -349,7 +355,8 @@ def test_px4_1_13_refuses_offboard_with_no_stream_even_disarmed(tmp_path: Path) 
 
 def test_a_nav_takeoff_while_disarmed_waits_for_arming(tmp_path: Path) -> None:
     """PX4 >= 1.14 takes NAV_TAKEOFF disarmed (one ACK, Commander's; mode AUTO.TAKEOFF) and climbs once armed,
-    as real SIH did (``tests_real_sitl/test_px4.py``, NAV_TAKEOFF)."""
+    saying "Using default takeoff altitude" then, not at the command, as real SIH did
+    (``tests_real_sitl/test_px4.py``, NAV_TAKEOFF)."""
     nan = math.nan
     with lockstep_bridge(387, tmp_path) as (c, _):
         assert c.attach(RATE_HZ) == ACCEPTED
@@ -358,5 +365,7 @@ def test_a_nav_takeoff_while_disarmed_waits_for_arming(tmp_path: Path) -> None:
         tick = c.fly_until_mode(tick, TAKEOFF, c.answer_hold, RATE_HZ)
         tick = fly(c, tick, 2.0, c.answer_hold)
         assert not c.armed() and tick.position_ned[2] == pytest.approx(0.0, abs=0.01)  # nothing until armed
+        assert not any("takeoff altitude" in text for text in c.statustext), c.statustext  # real SIH: said at arming
         tick = _arm_and_climb_into_hold(c, tick)
         assert c.mode() == HOLD and tick.position_ned[2] == pytest.approx(-2.5, abs=0.2)
+        assert "Using default takeoff altitude: 2.5 m" in c.statustext

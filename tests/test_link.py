@@ -553,3 +553,67 @@ async def test_recv_times_out_with_none_and_close_wakes_a_waiting_recv() -> None
     with pytest.raises(LinkClosed):
         link.send(link.mav.heartbeat_encode(0, 0, 0, 0, 0))
     await link.close()  # twice is harmless
+
+
+# -- reading only what is read -----------------------------------------------------------------
+
+def attitude(mav: Any, time_boot_ms: int) -> bytes:
+    frame = mav.attitude_encode(time_boot_ms, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0).pack(mav)
+    mav.seq = (mav.seq + 1) % 256
+    return frame
+
+
+def unknown_id_frame(mav: Any, msgid: int) -> bytes:
+    """A well-framed MAVLink 2 frame of an id the common dialect lacks (PX4 streams 380 and 411)."""
+    frame = bytearray(heartbeat(mav, 0))
+    frame[7:10] = msgid.to_bytes(3, "little")
+    return bytes(frame)
+
+
+@async_test
+async def test_read_only_cuts_unread_frames_out_undecoded_and_keeps_them_in_the_tlog(
+        tmp_path: Path, mavutil_v2: Callable[..., Any]) -> None:
+    tlog = tmp_path / "flight.tlog"
+    link, addr = await udpin_link(tlog_path=str(tlog))
+    link.read_only({"HEARTBEAT"})
+    sock, mav = udp_socket(), packer()
+    loop = asyncio.get_running_loop()
+    datagram = attitude(mav, 1) + heartbeat(mav, 7) + unknown_id_frame(mav, 380) + attitude(mav, 2) + heartbeat(mav, 8)
+    await loop.sock_sendto(sock, datagram, addr)
+    assert await recv_marker(link) == 7 and await recv_marker(link) == 8
+    assert await link.recv(timeout=0.05) is None  # the ATTITUDEs never reach recv
+    stats = link.stats
+    assert (stats.frames_in, stats.unread_skipped, stats.unknown_messages, stats.rejected_frames) == (2, 3, 0, 0)
+    await link.close()
+    sock.close()
+    assert tlog.stat().st_size == len(datagram) + 5 * 8  # every frame, each behind its timestamp
+    reader = mavutil_v2(str(tlog))
+    seen = []
+    while (msg := reader.recv_match()) is not None:
+        seen.append(msg.get_type())
+    assert seen == ["ATTITUDE", "HEARTBEAT", "UNKNOWN_380", "ATTITUDE", "HEARTBEAT"]  # in arrival order
+
+
+@async_test
+async def test_read_only_still_checks_every_frame_it_reads_and_parses_a_ragged_datagram_whole() -> None:
+    link, addr = await udpin_link()
+    link.read_only({"HEARTBEAT"})
+    sock, mav = udp_socket(), packer()
+    loop = asyncio.get_running_loop()
+    bad_crc = bytearray(heartbeat(mav, 900))
+    bad_crc[-1] ^= 0xFF
+    # An exact run: the damaged HEARTBEAT is cut out as read, then refused by its CRC.
+    await loop.sock_sendto(sock, attitude(mav, 1) + bytes(bad_crc) + heartbeat(mav, 5), addr)
+    assert await recv_marker(link) == 5  # not 900
+    assert link.stats.rejected_frames >= 1 and (link.stats.frames_in, link.stats.unread_skipped) == (1, 1)
+    # Ragged (an ATTITUDE claiming 3 bytes more than it has): nothing is cut, the parser resynchronises.
+    short = bytearray(attitude(mav, 2))
+    short[1] += 3
+    await loop.sock_sendto(sock, bytes(short) + heartbeat(mav, 6) + attitude(mav, 3), addr)
+    assert await recv_marker(link) == 6
+    assert link.stats.unread_skipped == 1  # unchanged: the ragged datagram went to pymavlink whole
+    assert link.stats.frames_in == 3  # its intact ATTITUDE decoded too, as without read_only
+    with pytest.raises(InputError, match="no message NOT_A_MESSAGE"):
+        link.read_only({"HEARTBEAT", "NOT_A_MESSAGE"})
+    await link.close()
+    sock.close()

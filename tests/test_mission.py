@@ -112,3 +112,38 @@ def test_auto_takeoff_refuses_a_vehicle_in_the_air_and_measures_the_ground_befor
     assert refused is not None and refused.startswith("--auto starts on the ground") and "OFFBOARD" in refused
     assert started is None and ground_z == 0.3 and not moving
     assert sent == [(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0)]  # the first step asked
+
+
+def statustext(severity: int, text: str, text_id: int = 0, seq: int = 0) -> mavlink.MAVLink_statustext_message:
+    return mavlink.MAVLink_statustext_message(severity, text.encode(), text_id, seq)
+
+
+def test_the_autopilots_texts_are_joined_from_chunks_and_told_to_the_node() -> None:
+    async def run() -> tuple[list[tuple[int, str]], list[tuple[int, str]]]:
+        client = AutopilotClient(Sent(), "px4", 1, 1)
+        told: list[tuple[int, str]] = []
+        client.on_text = lambda severity, text: told.append((severity, text))
+        long = "Preflight Fail: " + "x" * 70  # 86 characters: two chunks of one id
+        client.handle(statustext(2, long[:50], 7, 0))
+        assert told == []  # a first chunk of 50: more to come
+        client.handle(statustext(6, "Takeoff detected\t"))  # PX4's tab: also sent as an EVENT
+        client.handle(statustext(2, long[50:], 7, 1))
+        return told, list(client.status.texts)
+    told, kept = asyncio.run(run())
+    assert told == kept == [(6, "Takeoff detected"), (2, "Preflight Fail: " + "x" * 70)]
+
+
+def test_a_step_that_fails_quotes_the_autopilots_latest_warning_since_it_was_sent() -> None:
+    async def run() -> str | None:
+        client = AutopilotClient(Sent(), "px4", 1, 1)
+        client.handle(statustext(2, "Arming denied: an old refusal, before the mission"))
+        mission = auto_mission(client, "px4", 0.0, lambda: 0.0, lambda: 0.0, lambda: 1.0)
+        mission.tick(0.0, client)  # the arm step is sent
+        client.handle(statustext(2, "Arming denied: Resolve system health failures first"))
+        client.handle(statustext(6, "Home position set"))  # INFO: not a reason
+        for t in range(1, 200):
+            mission.tick(float(t), client)  # the armed state never comes
+        return mission.failure
+    failure = asyncio.run(run())
+    assert failure is not None and failure.startswith("arm: not confirmed within 90 s")
+    assert failure.endswith("; the autopilot said: 'Arming denied: Resolve system health failures first'")

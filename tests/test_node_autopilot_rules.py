@@ -8,8 +8,10 @@ rest. Instances 180-192, clear of the other suites (instance N shares a port wit
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -17,6 +19,7 @@ from pymavlink import mavutil
 
 from rasmc_offboard.core.scenario import load_scenario
 from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
+from rasmc_offboard.onboard import exit_codes
 from rasmc_offboard.onboard.flight_log import read_flight_log
 from sim_bridge.launcher import BridgeProcess
 
@@ -74,11 +77,13 @@ def test_hover_estimate_does_not_learn_on_the_ground(tmp_path: Path) -> None:
     assert log.steps[-1]["hover_thrust"] != seed  # it does learn in the air
 
 
+def fly_args(tmp_path: Path, instance: int, *args: str) -> list[str]:
+    return [sys.executable, "-m", "rasmc_offboard.cli", "fly", "--connect", f"udpin://127.0.0.1:{14540 + instance}",
+            "--config", "paper_tuned", "--scenario", "paper_helix", "--log-dir", str(tmp_path / "logs"), *args]
+
+
 def fly(tmp_path: Path, instance: int, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "rasmc_offboard.cli", "fly", "--connect",
-                           f"udpin://127.0.0.1:{14540 + instance}", "--config", "paper_tuned", "--scenario",
-                           "paper_helix", "--log-dir", str(tmp_path / "logs"), *args],
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(fly_args(tmp_path, instance, *args), capture_output=True, text=True, timeout=120)
 
 
 @pytest.mark.parametrize(("autopilot", "bridge_args", "instance"),
@@ -101,6 +106,74 @@ def test_a_refused_offboard_is_an_error_not_a_flight(tmp_path: Path) -> None:
     log = read_flight_log(next((tmp_path / "logs").glob("*.jsonl")))
     assert events(log, "control_start") == [] and not log.steps
     assert events(log, "disarmed")  # it armed the vehicle itself: it leaves it disarmed on the ground
+
+
+def set_mode_from_a_gcs(gcs, custom: tuple[float, float], shown: int) -> None:
+    for _ in range(50):
+        gcs.mav.command_long_send(1, 1, mavutil.mavlink.MAV_CMD_DO_SET_MODE, 0, 1, *custom, 0, 0, 0, 0)
+        beat = gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=1.0)
+        if beat is not None and beat.custom_mode == shown:
+            return
+    raise AssertionError(f"the bridge never showed custom mode {shown}")
+
+
+def gcs_arms_until_done(gcs, node: subprocess.Popen[str], seconds: float | None = None) -> str:
+    """A pilot at the ground station tries to arm, again and again (beating as a GCS) while the node runs."""
+    deadline = None if seconds is None else time.monotonic() + seconds
+    while node.poll() is None and (deadline is None or time.monotonic() < deadline):
+        gcs.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        gcs.mav.command_long_send(1, 1, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+        gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.5)
+    if node.poll() is None:
+        node.send_signal(signal.SIGINT)
+    return node.communicate(timeout=60)[1]
+
+
+def test_auto_reports_a_vehicle_left_in_a_mode_that_cannot_arm(tmp_path: Path) -> None:
+    """PX4 (>= 1.14) left disarmed in AUTO.LAND clears its pre-arm bit (real SIH: ``tests_real_sitl/test_px4.py``,
+    the same name), so the node never asks to arm; ``--auto`` ends after 90 s with an error naming the mode and
+    what to select. What PX4 tells a ground station that tries to arm meanwhile never reaches the node: PX4
+    sends STATUSTEXT only on a link a GCS HEARTBEAT came from, as real SIH did."""
+    with BridgeProcess(["--instance", "270", "--lockstep", "--gcs-port", "14778", "--config",
+                        "config/paper_tuned.yaml"]):
+        gcs = mavutil.mavlink_connection("udpin:127.0.0.1:14778", source_system=255, source_component=190,
+                                         dialect="common")
+        try:
+            assert gcs.wait_heartbeat(timeout=10) is not None
+            set_mode_from_a_gcs(gcs, (4, 6), (4 << 16) | (6 << 24))  # AUTO.LAND: main mode 4, sub mode 6
+            node = subprocess.Popen(fly_args(tmp_path, 270, "--setpoint", "attitude", "--auto"),
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            stderr = gcs_arms_until_done(gcs, node)
+        finally:
+            gcs.close()
+    assert node.returncode == 1, stderr
+    assert "rasmc-offboard fly: vehicle not ready to arm within 90 s: pre-arm checks failing in SYS_STATUS; " \
+           "mode AUTO.LAND; PX4 does not arm in AUTO.LAND: select Hold (AUTO.LOITER) or Position first\n" in stderr
+    log = read_flight_log(next((tmp_path / "logs").glob("*.jsonl")))
+    assert events(log, "autopilot_text") == []
+    assert events(log, "control_start") == [] and not log.steps
+
+
+def test_what_arducopter_says_is_in_the_flight_log(tmp_path: Path) -> None:
+    """ArduPilot sends STATUSTEXT on every link (real ArduCopter told the node "Arming motors", "Disarming
+    motors", ...): the node logs each, here the reason it refused a ground station's arming in LAND."""
+    with BridgeProcess(["--instance", "271", "--autopilot", "ardupilot", "--param", "GUID_OPTIONS=8",
+                        "--gcs-port", "14779", "--config", "config/paper_tuned.yaml"]):
+        gcs = mavutil.mavlink_connection("udpin:127.0.0.1:14779", source_system=255, source_component=190,
+                                         dialect="common")
+        try:
+            assert gcs.wait_heartbeat(timeout=10) is not None
+            set_mode_from_a_gcs(gcs, (9, 0), 9)  # LAND
+            node = subprocess.Popen(fly_args(tmp_path, 271, "--autopilot", "ardupilot", "--setpoint", "attitude"),
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            time.sleep(2.0)  # the node connects
+            stderr = gcs_arms_until_done(gcs, node, seconds=2.0)
+        finally:
+            gcs.close()
+    assert node.returncode == exit_codes.SIGNAL_BASE + signal.SIGINT, stderr
+    log = read_flight_log(next((tmp_path / "logs").glob("*.jsonl")))
+    said = [{k: e[k] for k in ("severity", "text")} for e in events(log, "autopilot_text")]
+    assert {"severity": "CRITICAL", "text": "Arming denied: cannot arm in LAND"} in said, said
 
 
 def test_the_node_announces_itself_as_an_onboard_controller(tmp_path: Path) -> None:

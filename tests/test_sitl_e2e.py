@@ -21,7 +21,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard.lab.experiment import prepare, simulate
-from rasmc_offboard.lab.sitl import SitlOptions, one_core, run_sitl
+from rasmc_offboard.lab.sitl import SitlOptions, affinity_restored, one_core, run_sitl
 from rasmc_offboard.onboard import exit_codes
 from rasmc_offboard.onboard.flight_log import FlightLogError, read_flight_log
 from rasmc_offboard.onboard.node import LOCKSTEP_MONITOR_HZ
@@ -48,6 +48,8 @@ def test_paper_helix_over_mavlink_matches_the_offline_run(tmp_path: Path) -> Non
     assert flown["vehicle_final"] == {"mode": "OFFBOARD", "armed": False, "landed": True, "crashed": False,
                                       "offboard_requests_after_override": 0}
     assert flown["link"]["lockstep"] and flown["link"]["nonfinite_setpoints_blocked"] == 0
+    # PX4's streams the node never reads (ATTITUDE_QUATERNION, HIGHRES_IMU, ...) are cut out undecoded
+    assert flown["link"]["unread_skipped"] > 0 and flown["link"]["rejected_frames"] == 0
     assert Path(flown["logs"]["tlog"]).stat().st_size > 0
     assert flown["cpu"] is None or flown["cpu"] in os.sched_getaffinity(0)
     # The landing is watched at the monitor rate (docs/lockstep.md), and no tick is lost in the switch.
@@ -65,14 +67,27 @@ def test_paper_helix_over_mavlink_matches_the_offline_run(tmp_path: Path) -> Non
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="CPU affinity is Linux's")
-def test_lockstep_runs_node_and_bridge_on_one_core_and_gives_the_affinity_back() -> None:
+def test_lockstep_puts_node_and_every_bridge_thread_on_one_core_and_gives_the_affinity_back() -> None:
     before = os.sched_getaffinity(0)
-    with one_core() as core:
-        assert core in before and os.sched_getaffinity(0) == {core}
-        child = subprocess.run([sys.executable, "-c", "import os; print(sorted(os.sched_getaffinity(0)))"],
-                               capture_output=True, text=True, check=True)
-        assert child.stdout.strip() == f"[{core}]"  # the bridge, started here, shares it
-    assert os.sched_getaffinity(0) == before
+    # A stand-in bridge with a second thread, started (as run_sitl starts it) before any pinning.
+    script = ("import os, sys, threading, time\n"
+              "threading.Thread(target=lambda: time.sleep(30), daemon=True).start()\n"
+              "print('up', flush=True); sys.stdin.readline()\n"
+              "print(sorted(sorted(os.sched_getaffinity(int(t))) for t in os.listdir('/proc/self/task')))\n")
+    child = subprocess.Popen([sys.executable, "-c", script], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout is not None and child.stdin is not None
+        assert child.stdout.readline().strip() == "up"
+        with affinity_restored():
+            core = one_core(child.pid)
+            assert core in before and os.sched_getaffinity(0) == {core}
+            child.stdin.write("\n")
+            child.stdin.flush()
+            assert child.stdout.readline().strip() == f"[[{core}], [{core}]]"  # both of its threads
+        assert os.sched_getaffinity(0) == before
+    finally:
+        child.kill()
+        child.wait()
 
 
 def test_attitude_setpoints_fly_through_the_autopilots_inner_loop(tmp_path: Path) -> None:

@@ -46,6 +46,7 @@ class Pilot:
         self.lock = threading.Lock()
         self.heartbeat: mavlink.MAVLink_heartbeat_message | None = None
         self.position: mavlink.MAVLink_message | None = None
+        self.sys_status: mavlink.MAVLink_message | None = None
         self.statustext: list[str] = []
         self.acks: list[tuple[int, int]] = []
         self.modes_seen: list[tuple[float, str]] = []
@@ -87,6 +88,8 @@ class Pilot:
                     self.heartbeat = msg
                 elif kind == "LOCAL_POSITION_NED":
                     self.position = msg
+                elif kind == "SYS_STATUS" and msg.get_srcComponent() == 1:
+                    self.sys_status = msg
                 elif kind == "STATUSTEXT":
                     self.statustext.append(msg.text)
                 elif kind == "COMMAND_ACK":
@@ -99,6 +102,13 @@ class Pilot:
             if number == custom_mode:
                 return name
         return str(custom_mode)
+
+    @property
+    def prearm_ok(self) -> bool | None:
+        """SYS_STATUS's pre-arm check bit (PX4 sets it when it would arm now); None before one came."""
+        status = self.sys_status
+        return None if status is None else bool(status.onboard_control_sensors_health
+                                                 & mavlink.MAV_SYS_STATUS_PREARM_CHECK)
 
     @property
     def mode(self) -> str:

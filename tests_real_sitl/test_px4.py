@@ -325,7 +325,38 @@ def test_disarmed_px4_takes_any_mode_and_checks_it_when_arming(px4, takeoff_by: 
     ground = pilot.altitude
     assert pilot.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
     pilot.wait("takeoff into Hold", lambda: pilot.mode == "AUTO.LOITER", 30.0)
-    assert pilot.altitude - ground > 1.8  # MIS_TAKEOFF_ALT 2.5 m, as SIH's drifting height reports it
+    # MIS_TAKEOFF_ALT 2.5 m, as SIH's drifting height reports it (GPS noise 0.5 m vertical: 1.73 m seen once)
+    assert pilot.altitude - ground > 1.5
     pilot.land()
     time.sleep(1.5)  # the next 1 Hz HEARTBEAT
     assert not pilot.armed and pilot.mode == "AUTO.LOITER"
+
+
+def test_auto_reports_a_vehicle_left_in_a_mode_that_cannot_arm(px4, tmp_path: Path) -> None:
+    """PX4 left disarmed in AUTO.LAND: its SYS_STATUS pre-arm bit, set in Hold, is cleared (so the node never
+    asks to arm), and ``--auto`` ends with an error that names the mode and what to select, instead of
+    waiting for ever. PX4's reason for refusing a pilot's arming meanwhile reaches the pilot's GCS link only,
+    not the node's (``tests/test_node_autopilot_rules.py``, the same against the bridge)."""
+    sitl, pilot = px4
+    pilot.wait("local position", lambda: pilot.position is not None, 120.0)
+    pilot.wait("ready to arm in Hold", lambda: pilot.prearm_ok is True, 60.0)
+    number = pilot.modes["AUTO.LAND"]
+    pilot.conn.mav.command_long_send(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                                     (number >> 16) & 0xFF, (number >> 24) & 0xFF, 0, 0, 0, 0)
+    pilot.wait("AUTO.LAND shown", lambda: pilot.mode == "AUTO.LAND", 3.0)
+    pilot.wait("pre-arm bit cleared in AUTO.LAND", lambda: pilot.prearm_ok is False, 5.0)
+    node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, "px4_hover", "hover", 10.0), "--auto",
+                controller=CONTROLLER)
+    try:
+        node.wait_event("connected", 30.0)
+        time.sleep(2.0)
+        assert pilot.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 1  # a pilot tries: TEMPORARILY_REJECTED
+        assert node.wait(150.0) == exit_codes.ERROR
+    finally:
+        node.stop()
+    error = node.err_path.read_text()
+    assert "vehicle not ready to arm within 90 s" in error and "PX4 does not arm in AUTO.LAND" in error, error
+    # PX4 told the pilot why (a GCS link) but not the node: STATUSTEXT goes only where a GCS HEARTBEAT came from
+    assert "Resolve system health failures first" in "".join(pilot.statustext), pilot.statustext  # in chunks
+    assert node.events("autopilot_text") == [] and "the autopilot said" not in error
+    assert not pilot.armed and not node.steps()

@@ -242,3 +242,12 @@ def shipped_config_dir() -> Path:
     if (checkout / "paper.yaml").is_file():
         return checkout
     return Path(sys.prefix) / "share" / "rasmc-offboard" / "config"
+
+
+def resolve_profile_path(name_or_path: str) -> Path:
+    """A shipped profile name (``paper``, ``f450``) or a path to a YAML file. Here, not in ``profile``,
+    so that ``sitl`` can name the bridge's profile before the controllers' modules are loaded."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        return path
+    return shipped_config_dir() / f"{name_or_path}.yaml"

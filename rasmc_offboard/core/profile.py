@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from rasmc_offboard.core import config
-from rasmc_offboard.core.config import bounds
+from rasmc_offboard.core.config import bounds, resolve_profile_path
 from rasmc_offboard.core.controllers.adrc import AdrcGains
 from rasmc_offboard.core.controllers.ftrasmc import FtRasmcGains
 from rasmc_offboard.core.controllers.lqr import LqrGains
@@ -141,14 +141,6 @@ class Profile:
 
 
 CONFIG_DIR = config.shipped_config_dir()
-
-
-def resolve_profile_path(name_or_path: str) -> Path:
-    """A shipped profile name (``paper``, ``f450``) or a path to a YAML file."""
-    path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml") or path.exists():
-        return path
-    return CONFIG_DIR / f"{name_or_path}.yaml"
 
 
 def _merged(base: Any, override: Any) -> Any:

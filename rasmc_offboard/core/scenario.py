@@ -26,6 +26,7 @@ ALL_INPUTS: tuple[Input, ...] = ("thrust", "roll", "pitch", "yaw")
 # The shipped plants (``sim_bridge/plant.py`` builds them): what ``--plant`` and a scenario's ``plant`` may name.
 PlantKind = Literal["paper", "f450", "rotorpy"]
 PLANT_KINDS: tuple[PlantKind, ...] = ("paper", "f450", "rotorpy")
+DEFAULT_PROFILE: dict[PlantKind, str] = {"paper": "paper", "f450": "f450", "rotorpy": "rotorpy_hummingbird"}
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,8 @@
   included; no figures, which only ``--out`` asks for). ``details`` also has ``run_sitl``'s own
   ``wall_s`` (bridge start to the report read back) and ``rtf_run_sitl`` on it, which the bench
   reported as this figure before 2026-12-21. The median of three flights (``--quick``: one), each in
-  ``details``: node and bridge share one core (``sitl.one_core``), and one flight on this VM varies by a
-  quarter. Measured in the same invocation as ``offline_rtf``, so the two can be compared.
+  ``details``: node and bridge start side by side and fly on one core (``sitl.one_core``), and one
+  flight on this VM varies by a quarter. Measured in the same invocation as ``offline_rtf``, so the two can be compared.
 - ``sitl_lockstep_rtf_f450``: the same for motor_loss_30 on the F450 plant (profile f450).
 - ``latency_ms``: p50/p99 of the node's telemetry-in to setpoint-out time (``link.latency_ms``) in a
   realtime SITL flight of paper_helix, flown by FT-RASMC (``realtime_latency_ms``).

@@ -13,13 +13,11 @@ from typing import Any
 
 from rasmc_offboard.core.config import InputError
 from rasmc_offboard.core.profile import Profile, load_profile
-from rasmc_offboard.core.scenario import Scenario, load_scenario
+from rasmc_offboard.core.scenario import DEFAULT_PROFILE, Scenario, load_scenario
 from rasmc_offboard.lab import metrics
 from rasmc_offboard.lab.flight_record import FlightRecord
 from rasmc_offboard.lab.offline import Progress, run_offline
 from sim_bridge.plant import Plant
-
-DEFAULT_PROFILE = {"paper": "paper", "f450": "f450", "rotorpy": "rotorpy_hummingbird"}
 
 
 @dataclass

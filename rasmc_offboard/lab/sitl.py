@@ -16,18 +16,14 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager, nullcontext
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rasmc_offboard.core.config import InputError
-from rasmc_offboard.core.profile import load_profile, resolve_profile_path
-from rasmc_offboard.core.scenario import load_scenario, resolve_scenario_path
-from rasmc_offboard.lab.report import build_report
+from rasmc_offboard.core.config import InputError, resolve_profile_path
+from rasmc_offboard.core.scenario import DEFAULT_PROFILE, load_scenario, resolve_scenario_path
 from rasmc_offboard.onboard import exit_codes
-from rasmc_offboard.onboard.fly import run_fly
-from rasmc_offboard.onboard.node import FlyOptions
 
 BRIDGE_STOP_TIMEOUT_S = 10.0
 API_PORT_BASE = 14540
@@ -75,27 +71,38 @@ def _current_cpu() -> int | None:
         return None
 
 
-@contextmanager
-def one_core() -> Iterator[int | None]:
-    """This process, and the bridge it starts, on the one core it is on now; the affinity back after.
+def one_core(bridge_pid: int) -> int | None:
+    """This process and the bridge (every thread of it) on the one core this process is on now;
+    the core, or None where affinity cannot be set (not Linux). Called once the bridge is ready: the
+    two start-ups run side by side on two cores, the flight on one.
 
     Lockstep is a ping-pong: the node and the bridge never compute at once. On one core each
     hand-over is a plain task switch; on two, each wakes a sleeping core, which on a virtual machine
     costs an exit to the hypervisor (``scripts/udp_pingpong.py``: 22-30 against 74-190 µs). On
     paper_helix the bridge's CPU is 0.3 s lower and the slowest flights go; the median wall time gained
     depends on the machine's moment (README, Speed; ``scripts/sitl_timeline.py --any-core`` compares).
-    Taking the core we are on lets the scheduler place two runs side by side apart. Yields the core, or
-    None where affinity cannot be set (not Linux)."""
+    Taking the core we are on lets the scheduler place two runs side by side apart."""
     core = _current_cpu() if hasattr(os, "sched_setaffinity") else None
-    before = os.sched_getaffinity(0) if core is not None else set()
-    if core is None or core not in before:
-        yield None
-        return
-    os.sched_setaffinity(0, {core})
+    if core is None or core not in os.sched_getaffinity(0):
+        return None
     try:
-        yield core
+        for task in os.listdir(f"/proc/{bridge_pid}/task"):
+            os.sched_setaffinity(int(task), {core})
+    except OSError:  # the bridge is gone (it will be reported) or not ours to place
+        return None
+    os.sched_setaffinity(0, {core})
+    return core
+
+
+@contextmanager
+def affinity_restored() -> Iterator[None]:
+    """This process's CPU affinity as it was, whatever ``one_core`` did inside."""
+    before = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    try:
+        yield
     finally:
-        os.sched_setaffinity(0, before)
+        if before is not None:
+            os.sched_setaffinity(0, before)
 
 
 def bridge_command(opts: SitlOptions, plant: str, config: Path, status: Path) -> list[str]:
@@ -143,9 +150,11 @@ def _wait_ready(proc: subprocess.Popen[bytes], log_path: Path, timeout_s: float 
 
 
 def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int]:
-    """Fly; the result JSON and the exit code. Raises ``SitlError`` when there was no flight to report."""
-    from rasmc_offboard.lab.experiment import DEFAULT_PROFILE
+    """Fly; the result JSON and the exit code. Raises ``SitlError`` when there was no flight to report.
 
+    The bridge starts first (0.8-0.9 s: Python, numpy, Numba and its plant's kernel), and this
+    process loads the profile, the controllers and pymavlink beside it on the other core: this
+    module, the CLI's parser and the scenario's loader import none of them (README, Speed)."""
     check_instance(opts.instance)
     scenario = load_scenario(opts.scenario)
     plant = opts.plant or scenario.plant
@@ -153,21 +162,26 @@ def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int
         raise InputError(f"the SITL bridge flies the {' and '.join(BRIDGE_PLANTS)} plants; '{plant}' flies offline "
                          "only (sim, compare, campaign; docs/plants.md)")
     config = resolve_profile_path(opts.config or DEFAULT_PROFILE[plant])
-    profile = load_profile(str(config))
     out = Path(opts.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     status_path = out / f"bridge-status-{opts.instance}.json"
     status_path.unlink(missing_ok=True)
     bridge_log_path = out / f"bridge-{opts.instance}.log"
     bridge_log = open(bridge_log_path, "wb")  # noqa: SIM115
-    with one_core() if not opts.realtime else nullcontext() as core:
+    with affinity_restored():
         # Its own session: a Ctrl-C at the terminal reaches the node, which hands back, then we stop the bridge.
         proc = subprocess.Popen(bridge_command(opts, plant, config, status_path), stdout=bridge_log,
                                 stderr=subprocess.STDOUT, start_new_session=True)
         started = time.monotonic()
-        summary = None
+        summary, core = None, None
         try:
+            from rasmc_offboard.core.profile import load_profile
+            from rasmc_offboard.onboard.fly import run_fly
+            from rasmc_offboard.onboard.node import FlyOptions
+
+            profile = load_profile(str(config))  # a bad one is the same InputError as before; the bridge stops
             _wait_ready(proc, bridge_log_path)
+            core = one_core(proc.pid) if not opts.realtime else None
             fly_opts = FlyOptions(url=f"udpin://127.0.0.1:{API_PORT_BASE + opts.instance}", profile=profile,
                                   scenario=scenario, controller=opts.controller, autopilot=opts.autopilot,
                                   setpoint=opts.setpoint, log_dir=out / "logs", auto=True, backend=opts.backend)
@@ -177,6 +191,8 @@ def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int
             bridge_log.close()
     if summary is None:
         raise SitlError(_bridge_failure(proc, bridge_log_path))
+    from rasmc_offboard.lab.report import build_report
+
     status = json.loads(status_path.read_text()) if status_path.exists() else {}
     result, _, _ = build_report(summary["logs"]["flight_log"])
     result.update({"wall_s": time.monotonic() - started, "scenario": scenario.name, "controller": opts.controller,

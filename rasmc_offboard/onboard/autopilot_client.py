@@ -1,7 +1,8 @@
 """What the node knows about the autopilot, and how it asks it for things.
 
 Tracks the vehicle's announced mode, armed and landed state and sensor health from
-HEARTBEAT, SYS_STATUS and EXTENDED_SYS_STATE; sends COMMAND_LONG and parameter requests
+HEARTBEAT, SYS_STATUS and EXTENDED_SYS_STATE, and what it says (STATUSTEXT: why it refused to
+arm or to change mode, in its own words); sends COMMAND_LONG and parameter requests
 and resolves them when the matching COMMAND_ACK / PARAM_VALUE arrives. Every message is
 fed in by the node's single receive loop (``handle``); callers ``await`` the futures, so a
 command in flight never blocks the control loop that answers telemetry.
@@ -12,6 +13,8 @@ from __future__ import annotations
 import asyncio
 import math
 import struct
+from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,6 +32,12 @@ REQUIRED_SENSORS = 0x1 | 0x2 | 0x4 | 0x20
 PREARM_CHECK = 0x10000000
 CMD_RETRIES = 3
 CMD_TIMEOUT_S = 0.5  # per try, as MAVSDK does
+SEVERITY_NAMES = ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG")  # MAV_SEVERITY
+MAV_SEVERITY_WARNING = 4
+STATUSTEXT_CHUNK = 50  # a MAVLink 2 text longer than this comes in chunks sharing an id; the last is shorter
+TEXTS_KEPT = 100
+# PX4 >= 1.14 takes these modes disarmed but refuses to arm in them (mode_requirements.cpp; real SIH)
+PX4_MODES_THAT_CANNOT_ARM = ("AUTO.LAND", "AUTO.RTL", "OFFBOARD")
 
 
 class CommandError(RuntimeError):
@@ -49,6 +58,14 @@ class VehicleStatus:
     last_ack: dict[int, int] = field(default_factory=dict)  # command -> the latest MAV_RESULT seen
     acks: dict[int, int] = field(default_factory=dict)  # command -> how many ACKs came
     beats_at_ack: dict[int, int] = field(default_factory=dict)  # command -> ``heartbeats`` when its last ACK came
+    texts: deque[tuple[int, str]] = field(default_factory=lambda: deque(maxlen=TEXTS_KEPT))  # (severity, text)
+    texts_seen: int = 0  # STATUSTEXTs since the start, whole (``texts`` keeps the last TEXTS_KEPT)
+
+    def warning_since(self, seen: int) -> str | None:
+        """The latest text of WARNING severity or worse among those after the first ``seen``."""
+        newer = min(self.texts_seen - seen, len(self.texts))
+        recent = list(self.texts)[len(self.texts) - newer:] if newer > 0 else []
+        return next((text for severity, text in reversed(recent) if severity <= MAV_SEVERITY_WARNING), None)
 
     @property
     def version(self) -> tuple[int, int, int] | None:
@@ -58,6 +75,18 @@ class VehicleStatus:
     @property
     def healthy(self) -> bool:
         return self.sensors_healthy and self.prearm_ok
+
+    def not_ready(self, autopilot: str) -> str:
+        """Why ``healthy`` is False, for a user: which SYS_STATUS check fails, the mode, and PX4's rule
+        that a vehicle disarmed in a mode that cannot arm reports its pre-arm checks failing."""
+        parts = [] if self.sensors_healthy else ["sensors unhealthy in SYS_STATUS (gyro, accelerometer, "
+                                                  "magnetometer or GPS)"]
+        if not self.prearm_ok:
+            parts.append("pre-arm checks failing in SYS_STATUS")
+        parts.append(f"mode {self.mode}")
+        if autopilot == "px4" and not self.prearm_ok and self.mode in PX4_MODES_THAT_CANNOT_ARM:
+            parts.append(f"PX4 does not arm in {self.mode}: select Hold (AUTO.LOITER) or Position first")
+        return "; ".join(parts)
 
     @property
     def on_ground(self) -> bool:
@@ -88,39 +117,69 @@ class AutopilotClient:
         self._params: dict[str, asyncio.Future[float]] = {}
         self.first_heartbeat: asyncio.Future[None] = asyncio.get_running_loop().create_future()
         self.set_off: set[str] = set()  # modes the node asked for or set off (its takeoff) in this flight
+        self.on_text: Callable[[int, str], None] | None = None  # called with each whole STATUSTEXT
+        self._chunks: dict[int, str] = {}  # STATUSTEXT id -> the text so far
+        self._readers: dict[str, Callable[[Any], str | None]] = {
+            "HEARTBEAT": self._heartbeat, "COMMAND_ACK": self._ack, "PARAM_VALUE": self._param,
+            "STATUSTEXT": self._statustext,
+            "SYS_STATUS": self._sys_status, "EXTENDED_SYS_STATE": self._extended_sys_state,
+            "HOME_POSITION": self._home_position, "AUTOPILOT_VERSION": self._autopilot_version}
 
     # --- incoming ---------------------------------------------------------------------------
 
     def handle(self, msg: Any) -> str | None:
         """Update state from one message; returns the new mode name when the mode just changed."""
-        kind = msg.get_type()
-        if kind == "HEARTBEAT":
-            return self._heartbeat(msg)
-        if kind == "COMMAND_ACK":
-            status = self.status
-            status.last_ack[msg.command] = msg.result
-            status.acks[msg.command] = status.acks.get(msg.command, 0) + 1
-            status.beats_at_ack[msg.command] = status.heartbeats
-            future = self._acks.get(msg.command)
-            if future is not None and not future.done() and msg.result != 5:  # IN_PROGRESS: keep waiting
-                future.set_result(msg.result)
-        elif kind == "PARAM_VALUE":
-            name = msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else msg.param_id
-            future = self._params.get(name)
-            if future is not None and not future.done():
-                future.set_result(decode_param(self.autopilot, msg.param_value, msg.param_type))
-        elif kind == "SYS_STATUS":
-            present, healthy = msg.onboard_control_sensors_present, msg.onboard_control_sensors_health
-            self.status.sensors_healthy = (present & REQUIRED_SENSORS) == REQUIRED_SENSORS and \
-                (healthy & REQUIRED_SENSORS) == REQUIRED_SENSORS
-            self.status.prearm_ok = bool(healthy & PREARM_CHECK) or self.autopilot == "ardupilot"
-        elif kind == "EXTENDED_SYS_STATE":
-            self.status.landed_state = msg.landed_state
-        elif kind == "HOME_POSITION":
-            self.status.home_altitude_m = msg.altitude / 1000.0
-        elif kind == "AUTOPILOT_VERSION":
-            self.status.flight_sw_version = msg.flight_sw_version
-        return None
+        read = self._readers.get(msg.get_type())
+        return read(msg) if read is not None else None
+
+    @property
+    def reads(self) -> frozenset[str]:
+        """The message types ``handle`` reads: all a link need decode for it."""
+        return frozenset(self._readers)
+
+    def _ack(self, msg: Any) -> None:
+        status = self.status
+        status.last_ack[msg.command] = msg.result
+        status.acks[msg.command] = status.acks.get(msg.command, 0) + 1
+        status.beats_at_ack[msg.command] = status.heartbeats
+        future = self._acks.get(msg.command)
+        if future is not None and not future.done() and msg.result != 5:  # IN_PROGRESS: keep waiting
+            future.set_result(msg.result)
+
+    def _param(self, msg: Any) -> None:
+        name = msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else msg.param_id
+        future = self._params.get(name)
+        if future is not None and not future.done():
+            future.set_result(decode_param(self.autopilot, msg.param_value, msg.param_type))
+
+    def _statustext(self, msg: Any) -> None:
+        """A text, or a chunk of one (MAVLink 2: a shared ``id``, ``chunk_seq`` 0, 1, ...; the last
+        chunk is shorter than 50 characters), joined as QGroundControl joins them."""
+        chunk = msg.text.rstrip("\x00") if isinstance(msg.text, str) else str(msg.text)
+        text = self._chunks.pop(msg.id, "") + chunk if msg.id else chunk
+        if msg.id and len(chunk) == STATUSTEXT_CHUNK and len(text) < 20 * STATUSTEXT_CHUNK:
+            self._chunks[msg.id] = text  # more to come (a sender that never ends one is cut at 1000)
+            return
+        text = text.rstrip()  # PX4 ends a text it also sends as an EVENT with a tab
+        self.status.texts.append((msg.severity, text))
+        self.status.texts_seen += 1
+        if self.on_text is not None:
+            self.on_text(msg.severity, text)
+
+    def _sys_status(self, msg: Any) -> None:
+        present, healthy = msg.onboard_control_sensors_present, msg.onboard_control_sensors_health
+        self.status.sensors_healthy = (present & REQUIRED_SENSORS) == REQUIRED_SENSORS and \
+            (healthy & REQUIRED_SENSORS) == REQUIRED_SENSORS
+        self.status.prearm_ok = bool(healthy & PREARM_CHECK) or self.autopilot == "ardupilot"
+
+    def _extended_sys_state(self, msg: Any) -> None:
+        self.status.landed_state = msg.landed_state
+
+    def _home_position(self, msg: Any) -> None:
+        self.status.home_altitude_m = msg.altitude / 1000.0
+
+    def _autopilot_version(self, msg: Any) -> None:
+        self.status.flight_sw_version = msg.flight_sw_version
 
     def _heartbeat(self, msg: Any) -> str | None:
         st = self.status

@@ -61,6 +61,7 @@ def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
         "link": {
             "telemetry_received": stats.telemetry_received, "setpoints_sent": stats.setpoints_sent,
             "rejected_frames": node.link.stats.rejected_frames, "foreign_dropped": node.link.stats.foreign_dropped,
+            "unread_skipped": node.link.stats.unread_skipped,
             "telemetry_rejected": dict(node.telemetry.rejected),
             "nonfinite_setpoints_blocked": stats.nonfinite_setpoints_blocked,
             "latency_ms": percentiles_ms(stats.latency_s),

@@ -17,7 +17,12 @@
   checked before the replay timestamp is recorded (pymavlink records it first, so one forged frame
   with a far-future timestamp would lock the real sender out), and the outgoing timestamp follows
   the clock rather than only counting frames.
-- **.tlog** of every frame in (accepted or foreign) and out, in pymavlink's format.
+- **Reading only what is read** (``read_only``): a node that reads nine message types need not
+  decode the twenty others PX4 streams on its onboard link. A UDP datagram that is an exact run of
+  frames has the frames of other types cut out before pymavlink sees it (counted in
+  ``unread_skipped``, kept in the tlog); they are dropped unverified, as nothing acts on them.
+  Every frame that reaches ``recv`` is still CRC (and signature) checked.
+- **.tlog** of every frame in (accepted, foreign or skipped) and out, in pymavlink's format.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ import struct
 import time
 import types
 from collections import deque
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from typing import Any, BinaryIO, Literal
 from urllib.parse import urlsplit
@@ -69,7 +75,8 @@ class LinkClosed(LinkError):  # noqa: N818 (the name in the node interface)
 @dataclass
 class LinkStats:
     """Counters since open. Every received frame is counted once, in exactly one of ``frames_in``,
-    ``foreign_dropped``, ``unknown_messages`` and ``rejected_frames`` (a run of garbage bytes counts as one)."""
+    ``foreign_dropped``, ``unknown_messages``, ``unread_skipped`` and ``rejected_frames`` (a run of
+    garbage bytes counts as one)."""
 
     frames_in: int = 0  # accepted: from an allowed sender, valid CRC (and signature when signing)
     frames_out: int = 0  # handed to the transport
@@ -80,6 +87,7 @@ class LinkStats:
     # With signing on they stay in ``rejected_frames``: their signature is not checked.
     unknown_messages: int = 0
     unknown_ids: dict[int, int] = field(default_factory=dict)
+    unread_skipped: int = 0  # well-framed frames of types outside ``read_only``, cut out undecoded
     bytes_in: int = 0
     bytes_out: int = 0
     tx_dropped: int = 0  # frames not sent: no peer yet (udpin) or the transport's backlog is full
@@ -382,6 +390,7 @@ class MavlinkLink:
         self._bad_types = (dialect.MAVLink_bad_data, dialect.MAVLink_unknown)
         self._unknown_type = dialect.MAVLink_unknown
         self._tlog: TlogWriter | None = None
+        self._read_ids: frozenset[int] | None = None  # ``read_only``: None decodes every frame
         self._inbox = Inbox(self.stats)
         self._transport: Transport | None = None
 
@@ -429,6 +438,14 @@ class MavlinkLink:
 
     # -- receiving -----------------------------------------------------------------------------
 
+    def read_only(self, msg_types: Iterable[str]) -> None:
+        """Decode only frames of these message types (names as ``get_type()`` gives them); other
+        frames in UDP datagrams are cut out undecoded. InputError for a name the dialect lacks."""
+        ids = {name: getattr(self._dialect, f"MAVLINK_MSG_ID_{name}", None) for name in msg_types}
+        if missing := sorted(name for name, msgid in ids.items() if msgid is None):
+            raise InputError(f"read_only: the {self._dialect.__name__} dialect has no message {', '.join(missing)}")
+        self._read_ids = frozenset(ids.values())  # type: ignore[arg-type]
+
     async def recv(self, timeout: float | None = None) -> Any | None:
         """The next accepted message, in arrival order; None after ``timeout`` seconds without one.
         Raises LinkClosed once the link is closed and every message received before is taken."""
@@ -437,6 +454,48 @@ class MavlinkLink:
     def data_received(self, data: bytes, addr: Address | None) -> bool:
         """Transport callback: parse, count, filter and queue; True when a frame was accepted."""
         self.stats.bytes_in += len(data)
+        read = self._read_ids
+        frames = self._exact_run(data) if read is not None and addr is not None and not self.mav.buf_len() else None
+        if frames is None:
+            accepted = self._parse(data, addr)
+        else:
+            accepted = False
+            for frame, msgid in frames:  # in order, so the tlog keeps the datagram's order
+                if msgid in read:  # type: ignore[operator]
+                    accepted = self._parse(frame, addr) or accepted
+                else:
+                    self.stats.unread_skipped += 1
+                    self._log(frame)
+        if accepted:
+            self._inbox.wake()
+        return accepted
+
+    @staticmethod
+    def _exact_run(datagram: bytes) -> list[tuple[bytes, int]] | None:
+        """The datagram's frames and their message ids when it is an exact run of frames (each
+        starting with a magic byte, the last ending at its end); None otherwise, for the parser to
+        sort out. A frame's length and id are not vouched for until its CRC is checked, which is why
+        only an exact run is cut up: a damaged length byte nearly always leaves the run ragged (when it
+        does not, a good frame beside the damaged one may be lost with it, as on a byte stream)."""
+        frames = []
+        start, size = 0, len(datagram)
+        while start < size:
+            magic = datagram[start]
+            if magic == 0xFD and start + 10 <= size:
+                msgid = int.from_bytes(datagram[start + 7:start + 10], "little")
+                end = start + 12 + datagram[start + 1] + (13 if datagram[start + 2] & 0x01 else 0)
+            elif magic == 0xFE and start + 6 <= size:
+                msgid, end = datagram[start + 5], start + 8 + datagram[start + 1]
+            else:
+                return None
+            if end > size:
+                return None
+            frames.append((datagram[start:end], msgid))
+            start = end
+        return frames
+
+    def _parse(self, data: bytes, addr: Address | None) -> bool:
+        """Feed ``data`` to pymavlink; count, filter and queue what comes out. True when a frame was accepted."""
         mav = self.mav
         accepted = False
         while True:
@@ -468,8 +527,6 @@ class MavlinkLink:
             else:
                 self.stats.foreign_dropped += 1
                 self._log(msg.get_msgbuf())
-        if accepted:
-            self._inbox.wake()
         return accepted
 
     def _rescan(self, candidate: bytes) -> bytes:

@@ -65,6 +65,7 @@ class Mission:
         self.sent_s: float | None = None
         self.done_since_s: float | None = None
         self.failure: str | None = None
+        self.texts_at_start = 0  # the autopilot's STATUSTEXT count when the current step was first sent
         self.completed: list[tuple[str, float]] = []  # (step, telemetry time it was confirmed)
 
     @property
@@ -82,6 +83,7 @@ class Mission:
         step = self.steps[self.index]
         if self.started_s is None:
             self.started_s = self.sent_s = now_s
+            self.texts_at_start = client.status.texts_seen
             step.send()
             return None
         if step.done():
@@ -97,7 +99,9 @@ class Mission:
         if now_s - self.started_s >= step.timeout_s:
             answer = f" (last COMMAND_ACK: {client.last_ack_name(step.command)})" if step.command is not None else ""
             shown = f"; {step.shows()}" if step.shows is not None else ""
-            self.failure = f"{step.name}: not confirmed within {step.timeout_s:g} s{answer}{shown}"
+            said = client.status.warning_since(self.texts_at_start)
+            why = f"; the autopilot said: {said!r}" if said is not None else ""
+            self.failure = f"{step.name}: not confirmed within {step.timeout_s:g} s{answer}{shown}{why}"
         elif self.sent_s is not None and now_s - self.sent_s >= step.retry_s:
             self.sent_s = now_s
             step.send()

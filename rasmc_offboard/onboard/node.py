@@ -37,7 +37,12 @@ from rasmc_offboard.core import modes
 from rasmc_offboard.core.profile import Profile
 from rasmc_offboard.core.scenario import Scenario
 from rasmc_offboard.core.types import VehicleState
-from rasmc_offboard.onboard.autopilot_client import MAV_RESULT_ACCEPTED, AutopilotClient, CommandError
+from rasmc_offboard.onboard.autopilot_client import (
+    MAV_RESULT_ACCEPTED,
+    SEVERITY_NAMES,
+    AutopilotClient,
+    CommandError,
+)
 from rasmc_offboard.onboard.autopilot_setup import (
     NodeError,
     NodeRefusal,
@@ -59,8 +64,8 @@ from rasmc_offboard.onboard.fault_plan import (
 )
 from rasmc_offboard.onboard.flight_log import FlightLog
 from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
-from rasmc_offboard.onboard.link import LinkClosed
-from rasmc_offboard.onboard.mission import AutoTakeoff
+from rasmc_offboard.onboard.link import LinkClosed, MavlinkLink
+from rasmc_offboard.onboard.mission import FIRST_STEP_TIMEOUT_S, AutoTakeoff
 from rasmc_offboard.onboard.mission_state import (
     REST_SPEED_MPS,
     Answer,
@@ -82,9 +87,11 @@ LOCKSTEP_IDLE = 2.0  # its param1 for "tick answered, no setpoint" (docs/lockste
 LOCKSTEP_MONITOR_HZ = 10.0  # the tick rate once the node hands back and only watches the landing
 LOCKSTEP_TELEMETRY_TIMEOUT_S = 2.0
 HEARTBEAT_PERIOD_S = 1.0
+TELEMETRY_READS = frozenset({"ATTITUDE", "LOCAL_POSITION_NED"})  # what ``_dispatch`` reads itself
 MAV_TYPE_ONBOARD_CONTROLLER = 18
 MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
+AUTO_READY_TIMEOUT_S = FIRST_STEP_TIMEOUT_S  # --auto: SYS_STATUS healthy by then (PX4's EKF: 10-40 s)
 MISSION_WALL_TIMEOUT_S = 120.0  # takeoff and mode changes in real time, on top of the connect timeout
 FAULT_DRAIN_S = 5.0  # the fault plan's clears are acknowledged before Hold / the pilot get the vehicle
 
@@ -128,6 +135,9 @@ class OffboardNode:
         self.faults = FaultPlanRunner(opts.fault_plan) if opts.fault_plan is not None else None
         self.derate = 1.0  # fault plan: loss of effectiveness emulated on our own commands
         self.client = AutopilotClient(link, opts.autopilot, prof.node.target_system, prof.node.target_component)
+        if isinstance(link, MavlinkLink):  # MAVSDK's link decodes in C++ and posts only what is read
+            link.read_only(self.client.reads | TELEMETRY_READS)
+        self.client.on_text = self._on_autopilot_text
         self.fault_commands = CommandQueue(self.client, self._fault_answer)
         self.target = (prof.node.target_system, prof.node.target_component)
         self.node_mode = modes.offboard_mode(opts.autopilot)
@@ -145,6 +155,8 @@ class OffboardNode:
         self.control_hz = prof.loops.attitude_hz if opts.setpoint in ("actuator", "rates") else prof.loops.position_hz
         self.last_setpoint: Setpoint | None = None
         self.stream_since_ms: int | None = None  # the setpoint stream has run without a gap since
+        # --auto: (time_boot_ms, the autopilot's STATUSTEXT count) at the first tick that found it not ready
+        self.unready_since: tuple[int, int] | None = None
         self.takeoff = AutoTakeoff(self.client, opts.autopilot, opts.scenario.initial.position_m[2], self.telemetry,
                                    self._streamed_s, log)
         self.error: str | None = None
@@ -220,6 +232,12 @@ class OffboardNode:
             new_mode = self.client.handle(msg)
             if new_mode is not None:
                 self._on_mode_change(new_mode)
+
+    def _on_autopilot_text(self, severity: int, text: str) -> None:
+        """What the autopilot tells a ground station (why it refused, what it is doing), in the flight
+        log beside what the node did."""
+        name = SEVERITY_NAMES[severity] if 0 <= severity < len(SEVERITY_NAMES) else str(severity)
+        self.log.event("autopilot_text", self._scenario_time(), severity=name, text=text)
 
     def _on_mode_change(self, new_mode: str) -> None:
         """Mode changes as the HEARTBEAT shows them: pilot override, and field-mode takeover."""
@@ -297,6 +315,15 @@ class OffboardNode:
         if self.phase == Phase.WAITING_HEALTHY:
             if status.healthy:
                 self._advance(Event.HEALTHY, "vehicle healthy")
+            elif self.opts.auto:  # field mode waits for its pilot; --auto reports a vehicle that never gets ready
+                if self.unready_since is None:
+                    self.unready_since = (time_boot_ms, status.texts_seen)
+                elif time_boot_ms - self.unready_since[0] >= AUTO_READY_TIMEOUT_S * 1000.0:
+                    said = status.warning_since(self.unready_since[1])
+                    self.error = (f"vehicle not ready to arm within {AUTO_READY_TIMEOUT_S:g} s: "
+                                  f"{status.not_ready(self.opts.autopilot)}"
+                                  + (f"; the autopilot said: {said!r}" if said is not None else ""))
+                    self._finish("error", self.error)
             return
         if not self.opts.auto:
             return  # field: the pilot arms and selects the node's mode

@@ -6,6 +6,7 @@ import dataclasses
 from typing import Literal
 
 from rasmc_offboard.core.config import InputError
+from rasmc_offboard.core.controllers import CONTROLLERS
 from rasmc_offboard.core.controllers.adrc import AdrcAttitude, AdrcPosition
 from rasmc_offboard.core.controllers.allocation import QuadXAllocation
 from rasmc_offboard.core.controllers.base import CommandFilter, DualLoop, ThrustLimits
@@ -15,7 +16,6 @@ from rasmc_offboard.core.controllers.pid import PidAttitude, PidPosition
 from rasmc_offboard.core.controllers.rasmc import RasmcAttitude, RasmcPosition
 from rasmc_offboard.core.profile import Profile
 
-CONTROLLERS = ("rasmc", "ftrasmc", "adrc", "lqr", "pid")
 # Whose attitude loop flies the vehicle: ours (torque setpoints, offline) or the autopilot's.
 InnerLoop = Literal["own", "autopilot"]
 
