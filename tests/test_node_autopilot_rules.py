@@ -174,6 +174,7 @@ def test_what_arducopter_says_is_in_the_flight_log(tmp_path: Path) -> None:
     log = read_flight_log(next((tmp_path / "logs").glob("*.jsonl")))
     said = [{k: e[k] for k in ("severity", "text")} for e in events(log, "autopilot_text")]
     assert {"severity": "CRITICAL", "text": "Arming denied: cannot arm in LAND"} in said, said
+    assert "| autopilot: 'Arming denied: cannot arm in LAND'" in stderr  # on the live status line too
 
 
 def test_the_node_announces_itself_as_an_onboard_controller(tmp_path: Path) -> None:

@@ -28,6 +28,8 @@ from rasmc_offboard.onboard.node import FlyOptions, OffboardNode
 from rasmc_offboard.onboard.sd_notify import SystemdNotifier
 
 STATUS_PERIOD_S = 0.25
+# The autopilot's latest warning is shown while it matters: before the node has control (why it will not arm)
+BEFORE_CONTROL = (Phase.CONNECTING, Phase.WAITING_HEALTHY, Phase.PROOF_OF_LIFE)
 
 
 def _jitter(ticks: list[float], period_s: float) -> list[float]:
@@ -94,6 +96,9 @@ def status_text(node: OffboardNode, since: float) -> tuple[str, tuple[Any, ...]]
     motors = node.control.motor_effectiveness() if node.control.started else None
     if motors is not None:
         parts.append("motors " + " ".join(f"{eta:.2f}" for eta in motors))
+    said = status.warning_since(0) if node.phase in BEFORE_CONTROL else None
+    if said is not None:  # e.g. ArduPilot's "PreArm: ..." while the pilot tries to arm
+        parts.append(f"autopilot: {said!r}")
     problem = ""
     if node.supervisor.failsafe.get("reason"):
         problem = f"failsafe: {node.supervisor.failsafe['reason']}"
@@ -103,7 +108,7 @@ def status_text(node: OffboardNode, since: float) -> tuple[str, tuple[Any, ...]]
         problem = f"ended: {node.outcome.reason} {node.outcome.detail}".rstrip()
     if problem:
         parts.append(problem)
-    return " | ".join(parts), (node.phase, status.mode, status.armed, stats.frames_in > 0, problem)
+    return " | ".join(parts), (node.phase, status.mode, status.armed, stats.frames_in > 0, said, problem)
 
 
 async def _show_status(node: OffboardNode, line: StatusLine, since: float) -> None:
