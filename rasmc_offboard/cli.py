@@ -167,7 +167,7 @@ def cmd_fly(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.lab.sitl import SitlError, SitlOptions, run_sitl  # before the rest: run_sitl's docstring
+    from rasmc_offboard.lab.sitl import SitlError, SitlOptions, run_sitl  # light: it starts the bridge first
 
     opts = SitlOptions(scenario=args.scenario, controller=args.controller, plant=args.plant, config=args.config,
                        instance=args.instance, realtime=args.realtime or args.backend == "mavsdk",
