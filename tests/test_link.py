@@ -617,3 +617,19 @@ async def test_read_only_still_checks_every_frame_it_reads_and_parses_a_ragged_d
         link.read_only({"HEARTBEAT", "NOT_A_MESSAGE"})
     await link.close()
     sock.close()
+
+
+@async_test
+async def test_read_only_with_signing_still_refuses_every_read_frame_not_signed_with_the_key(tmp_path: Path) -> None:
+    link, addr = await udpin_link(signing_key_file=key_file(tmp_path, KEY))
+    link.read_only({"HEARTBEAT"})
+    async with link:
+        sock, loop = udp_socket(), asyncio.get_running_loop()
+        good, forger = packer(key=KEY), packer(key=bytes(32 * [7]))
+        # signed frames are longer by 13 bytes (the signature): the run is cut at the right places
+        datagram = attitude(good, 1) + heartbeat(forger, 2) + heartbeat(packer(), 3) + heartbeat(good, 4)
+        await loop.sock_sendto(sock, datagram, addr)
+        assert await recv_marker(link) == 4
+        assert link.stats.unread_skipped == 1  # the ATTITUDE, cut undecoded (nothing acts on it)
+        assert link.stats.rejected_frames == 2 and link.stats.frames_in == 1  # wrong key, unsigned
+        sock.close()
