@@ -194,9 +194,8 @@ class Autopilot:
         self._stream_start: float | None = None
         self.hold_ref = Reference(x0, y0, self.ground_z, psi=scenario.initial.yaw_rad)
         self._takeoff_alt = 0.0
-        # A NAV_TAKEOFF's height while disarmed (PX4 >= 1.14), and what PX4 says of it once armed
-        self._takeoff_on_arming: float | None = None
-        self._takeoff_notes: tuple[tuple[int, str], ...] = ()
+        # A NAV_TAKEOFF taken while disarmed (PX4 >= 1.14): its height, and what PX4 says of it once armed
+        self._takeoff_on_arming: tuple[float, tuple[tuple[int, str], ...]] | None = None
         self._tip_since: float | None = None
         self.motor_fault: dict[int, str] = {}
         self._stuck: dict[int, float] = {}
@@ -337,7 +336,7 @@ class Autopilot:
                 return TEMPORARILY_REJECTED
         if self.crashed and mode.behaviour != Behaviour.MANUAL:
             return TEMPORARILY_REJECTED
-        self._takeoff_on_arming, self._takeoff_notes = None, ()
+        self._takeoff_on_arming = None
         self._choose(mode, "commanded")
         if mode.behaviour == Behaviour.TAKEOFF and self.armed:
             self._start_takeoff(self.params["MIS_TAKEOFF_ALT"] if self.personality.is_px4 else 2.5)
@@ -369,11 +368,11 @@ class Autopilot:
         self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
         self._event("armed")
         if self.mode.behaviour == Behaviour.TAKEOFF:  # chosen disarmed (PX4 >= 1.14): armed, it takes off
-            alt, self._takeoff_on_arming = self._takeoff_on_arming, None
-            notes, self._takeoff_notes = self._takeoff_notes, ()
-            if alt is None:
+            pending, self._takeoff_on_arming = self._takeoff_on_arming, None
+            if pending is None:  # AUTO.TAKEOFF chosen, no NAV_TAKEOFF: PX4's default height
                 alt = self.params["MIS_TAKEOFF_ALT"]
-                notes = ((6, default_takeoff_text(alt)),)
+                pending = alt, ((6, default_takeoff_text(alt)),)
+            alt, notes = pending
             for severity, text in notes:  # as PX4's navigator, when the takeoff starts (real SIH: at arming)
                 self.say(severity, text)
             self._start_takeoff(alt)
@@ -404,7 +403,7 @@ class Autopilot:
         if self.personality.is_px4:
             self._choose(self.personality.by_name("AUTO.TAKEOFF"), "takeoff")  # a command is the user's choice
             if not self.armed:  # PX4 >= 1.14: the takeoff waits for arming (real SIH: ACCEPTED, then climbed)
-                self._takeoff_on_arming, self._takeoff_notes = alt, notes
+                self._takeoff_on_arming = alt, notes
                 return ACCEPTED
         elif self.mode.behaviour != Behaviour.OFFBOARD:
             return TEMPORARILY_REJECTED  # ArduPilot takes off only in GUIDED

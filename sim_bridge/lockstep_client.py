@@ -17,6 +17,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard.core import frames
+from rasmc_offboard.core.statustext import TextJoiner
 from sim_bridge.lockstep import USER_1
 
 PX4_HOLD = 50593792  # AUTO.LOITER
@@ -47,7 +48,7 @@ class LockstepClient:
         self.landed_state = 0
         self.sys_status: mavlink.MAVLink_sys_status_message | None = None
         self.statustext: list[str] = []  # every STATUSTEXT so far, chunks joined
-        self._chunks: dict[int, str] = {}
+        self._texts = TextJoiner()
         self._position: mavlink.MAVLink_message | None = None
         self._pending_tick: mavlink.MAVLink_message | None = None  # a tick that arrived during command()
         self._beat_at = -math.inf  # when it last sent its own HEARTBEAT
@@ -81,10 +82,8 @@ class LockstepClient:
 
     def _statustext(self, msg: mavlink.MAVLink_statustext_message) -> None:
         """A text, or a chunk of one (MAVLink 2: a shared ``id``; the last chunk is shorter than 50)."""
-        text = self._chunks.pop(msg.id, "") + msg.text
-        if msg.id != 0 and len(msg.text) == 50:
-            self._chunks[msg.id] = text
-        else:
+        text = self._texts.add(msg.id, msg.text)
+        if text is not None:
             self.statustext.append(text)
 
     def wait_heartbeat(self) -> mavlink.MAVLink_heartbeat_message:

@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from rasmc_offboard.core import frames
+from rasmc_offboard.core import frames, statustext
 from rasmc_offboard.core.types import VehicleState
 from sim_bridge.autopilot import Autopilot
 from sim_bridge.home import HOME_ALT_M, HOME_LAT_DEG, HOME_LON_DEG
@@ -224,18 +224,10 @@ class Streams:
         return min(self.next_due.values(), default=None)
 
 
-STATUSTEXT_CHUNK = 50  # characters per STATUSTEXT; longer texts go in chunks sharing an id (MAVLink 2)
-
-
 def statustext_messages(severity: int, text: str, text_id: int) -> list[mavlink.MAVLink_statustext_message]:
-    """One STATUSTEXT, or for a text over 50 characters its chunks (``id`` ``text_id``, ``chunk_seq`` 0..).
-
-    A receiver knows the last chunk by its NUL (shorter than 50), so a text filling its last chunk exactly
-    ends with an empty chunk."""
-    raw = text.encode("ascii", "replace")
-    if len(raw) <= STATUSTEXT_CHUNK:
-        return [mavlink.MAVLink_statustext_message(severity, raw, 0, 0)]
-    chunks = [raw[i:i + STATUSTEXT_CHUNK] for i in range(0, len(raw), STATUSTEXT_CHUNK)]
-    if len(chunks[-1]) == STATUSTEXT_CHUNK:
-        chunks.append(b"")
-    return [mavlink.MAVLink_statustext_message(severity, chunk, text_id, seq) for seq, chunk in enumerate(chunks)]
+    """One STATUSTEXT, or for a text over 50 characters its chunks (``id`` ``text_id``, ``chunk_seq`` 0..;
+    ``core/statustext.py``)."""
+    parts = statustext.chunks(text)
+    if len(parts) == 1:
+        return [mavlink.MAVLink_statustext_message(severity, parts[0], 0, 0)]
+    return [mavlink.MAVLink_statustext_message(severity, chunk, text_id, seq) for seq, chunk in enumerate(parts)]

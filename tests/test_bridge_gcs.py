@@ -17,6 +17,7 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
+from rasmc_offboard.core.statustext import TextJoiner
 from sim_bridge.launcher import BridgeProcess
 from sim_bridge.lockstep_client import LockstepClient, Tick
 
@@ -33,7 +34,7 @@ class Gcs:
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190,
                                                dialect="common")
         self.texts: list[str] = []
-        self._chunks: dict[int, str] = {}
+        self._texts = TextJoiner()
         self._beat_at = -math.inf
 
     def _beat(self) -> None:
@@ -45,10 +46,8 @@ class Gcs:
 
     def _add(self, msg: mavlink.MAVLink_statustext_message) -> None:
         """Join MAVLink 2 chunks (a shared id; the last one shorter than 50), as QGroundControl does."""
-        text = self._chunks.pop(msg.id, "") + msg.text
-        if msg.id != 0 and len(msg.text) == 50:
-            self._chunks[msg.id] = text
-        else:
+        text = self._texts.add(msg.id, msg.text)
+        if text is not None:
             self.texts.append(text)
 
     def close(self) -> None:

@@ -21,6 +21,7 @@ from typing import Any
 from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard.core import modes
+from rasmc_offboard.core.statustext import TextJoiner
 
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_NAMES = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED",
@@ -34,7 +35,6 @@ CMD_RETRIES = 3
 CMD_TIMEOUT_S = 0.5  # per try, as MAVSDK does
 SEVERITY_NAMES = ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG")  # MAV_SEVERITY
 MAV_SEVERITY_WARNING = 4
-STATUSTEXT_CHUNK = 50  # a MAVLink 2 text longer than this comes in chunks sharing an id; the last is shorter
 TEXTS_KEPT = 100
 # PX4 >= 1.14 takes these modes disarmed but refuses to arm in them (mode_requirements.cpp; real SIH)
 PX4_MODES_THAT_CANNOT_ARM = ("AUTO.LAND", "AUTO.RTL", "OFFBOARD")
@@ -66,6 +66,11 @@ class VehicleStatus:
         newer = min(self.texts_seen - seen, len(self.texts))
         recent = list(self.texts)[len(self.texts) - newer:] if newer > 0 else []
         return next((text for severity, text in reversed(recent) if severity <= MAV_SEVERITY_WARNING), None)
+
+    def said_since(self, seen: int) -> str:
+        """``warning_since`` as the end of an error message ("; the autopilot said: '...'"), or ""."""
+        said = self.warning_since(seen)
+        return f"; the autopilot said: {said!r}" if said is not None else ""
 
     @property
     def version(self) -> tuple[int, int, int] | None:
@@ -118,7 +123,7 @@ class AutopilotClient:
         self.first_heartbeat: asyncio.Future[None] = asyncio.get_running_loop().create_future()
         self.set_off: set[str] = set()  # modes the node asked for or set off (its takeoff) in this flight
         self.on_text: Callable[[int, str], None] | None = None  # called with each whole STATUSTEXT
-        self._chunks: dict[int, str] = {}  # STATUSTEXT id -> the text so far
+        self._texts = TextJoiner()
         self._readers: dict[str, Callable[[Any], str | None]] = {
             "HEARTBEAT": self._heartbeat, "COMMAND_ACK": self._ack, "PARAM_VALUE": self._param,
             "STATUSTEXT": self._statustext,
@@ -153,14 +158,10 @@ class AutopilotClient:
             future.set_result(decode_param(self.autopilot, msg.param_value, msg.param_type))
 
     def _statustext(self, msg: Any) -> None:
-        """A text, or a chunk of one (MAVLink 2: a shared ``id``, ``chunk_seq`` 0, 1, ...; the last
-        chunk is shorter than 50 characters), joined as QGroundControl joins them."""
-        chunk = msg.text.rstrip("\x00") if isinstance(msg.text, str) else str(msg.text)
-        text = self._chunks.pop(msg.id, "") + chunk if msg.id else chunk
-        if msg.id and len(chunk) == STATUSTEXT_CHUNK and len(text) < 20 * STATUSTEXT_CHUNK:
-            self._chunks[msg.id] = text  # more to come (a sender that never ends one is cut at 1000)
+        """A text, or a chunk of one (``core/statustext.py``)."""
+        text = self._texts.add(msg.id, msg.text if isinstance(msg.text, str) else str(msg.text))
+        if text is None:
             return
-        text = text.rstrip()  # PX4 ends a text it also sends as an EVENT with a tab
         self.status.texts.append((msg.severity, text))
         self.status.texts_seen += 1
         if self.on_text is not None:

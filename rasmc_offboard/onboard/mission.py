@@ -99,8 +99,7 @@ class Mission:
         if now_s - self.started_s >= step.timeout_s:
             answer = f" (last COMMAND_ACK: {client.last_ack_name(step.command)})" if step.command is not None else ""
             shown = f"; {step.shows()}" if step.shows is not None else ""
-            said = client.status.warning_since(self.texts_at_start)
-            why = f"; the autopilot said: {said!r}" if said is not None else ""
+            why = client.status.said_since(self.texts_at_start)
             self.failure = f"{step.name}: not confirmed within {step.timeout_s:g} s{answer}{shown}{why}"
         elif self.sent_s is not None and now_s - self.sent_s >= step.retry_s:
             self.sent_s = now_s

@@ -319,10 +319,8 @@ class OffboardNode:
                 if self.unready_since is None:
                     self.unready_since = (time_boot_ms, status.texts_seen)
                 elif time_boot_ms - self.unready_since[0] >= AUTO_READY_TIMEOUT_S * 1000.0:
-                    said = status.warning_since(self.unready_since[1])
                     self.error = (f"vehicle not ready to arm within {AUTO_READY_TIMEOUT_S:g} s: "
-                                  f"{status.not_ready(self.opts.autopilot)}"
-                                  + (f"; the autopilot said: {said!r}" if said is not None else ""))
+                                  f"{status.not_ready(self.opts.autopilot)}{status.said_since(self.unready_since[1])}")
                     self._finish("error", self.error)
             return
         if not self.opts.auto:
