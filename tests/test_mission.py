@@ -24,10 +24,10 @@ class Sent:
 
     def __init__(self) -> None:
         self.mav = mavlink.MAVLink(None, 255, 191)
-        self.commands: list[tuple[int, float, float]] = []
+        self.commands: list[tuple[int, float, float, float]] = []
 
     def send(self, msg: mavlink.MAVLink_message) -> None:
-        self.commands.append((msg.command, msg.param1, msg.param2))
+        self.commands.append((msg.command, msg.param1, msg.param2, msg.param7))
 
 
 def steps(autopilot: str, height: float) -> list[str]:
@@ -111,7 +111,7 @@ def test_auto_takeoff_refuses_a_vehicle_in_the_air_and_measures_the_ground_befor
     refused, started, ground_z, moving, sent = asyncio.run(run())
     assert refused is not None and refused.startswith("--auto starts on the ground") and "OFFBOARD" in refused
     assert started is None and ground_z == 0.3 and not moving
-    assert sent == [(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0)]  # the first step asked
+    assert sent == [(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0, 0.0)]  # the first step asked
 
 
 def statustext(severity: int, text: str, text_id: int = 0, seq: int = 0) -> mavlink.MAVLink_statustext_message:
@@ -147,3 +147,25 @@ def test_a_step_that_fails_quotes_the_autopilots_latest_warning_since_it_was_sen
     failure = asyncio.run(run())
     assert failure is not None and failure.startswith("arm: not confirmed within 90 s")
     assert failure.endswith("; the autopilot said: 'Arming denied: Resolve system health failures first'")
+
+
+@pytest.mark.parametrize("answered", [True, False])
+def test_an_accepted_takeoff_is_not_sent_again_and_a_retry_asks_for_the_first_altitude(answered: bool) -> None:
+    """Real PX4 SIH: the takeoff, sent again 5 s into its climb, went to a home that had moved 0.8 m
+    down meanwhile. Accepted, it is sent once; unanswered, it is sent again at the same altitude."""
+    async def run() -> list[float]:
+        link = Sent()
+        client = AutopilotClient(link, "px4", 1, 1)
+        client.status.armed, client.status.home_altitude_m = True, 100.0
+        mission = auto_mission(client, "px4", 2.5, lambda: 0.5, lambda: 0.4, lambda: 0.0)
+        for t in range(0, 5):  # arm and home position confirm; the takeoff is sent
+            mission.tick(t / 50, client)
+        assert mission.current == "takeoff to 2.5 m"
+        if answered:
+            client.handle(mavlink.MAVLink_command_ack_message(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 255, 191))
+        client.status.home_altitude_m = 99.2  # PX4 moved its home mid-climb
+        for t in range(5, 50 * 12):
+            mission.tick(t / 50, client)
+        return [c[3] for c in link.commands if c[0] == mavlink.MAV_CMD_NAV_TAKEOFF]
+    asked = asyncio.run(run())
+    assert asked == ([102.5] if answered else [102.5, 102.5, 102.5]), asked

@@ -3,7 +3,9 @@
 Each step sends its request and is done only when the vehicle shows the result: the HEARTBEAT's
 mode or armed flag, the altitude. A COMMAND_ACK proves nothing on its own (real PX4 answered one
 DO_SET_MODE with ACCEPTED and then TEMPORARILY_REJECTED), so an unconfirmed step is asked again
-every ``retry_s`` and fails after ``timeout_s`` with the last answer in the message.
+every ``retry_s`` and fails after ``timeout_s`` with the last answer in the message. The takeoff is
+the exception: once ACCEPTED it is not sent again while the climb goes on (real PX4 SIH, asked again
+5 s into its 7 s climb, restarted it towards a home that had moved 0.8 m and stopped low).
 
 The steps are evaluated on the control ticks with the telemetry's own time, so in lockstep every
 request lands on the same tick run after run and a flight repeats exactly.
@@ -51,6 +53,9 @@ class Step:
     command: int | None = None  # whose last COMMAND_ACK a failure quotes
     settle_s: float = 0.0  # ``done`` must hold this long without a break (a takeoff's overshoot passes)
     shows: Callable[[], str] | None = None  # what the vehicle showed, for a failure message
+    # Re-send even after ``command`` was ACCEPTED: a mode change PX4 accepts can still be refused later,
+    # but a takeoff sent again mid-climb restarts it (on real PX4, at a new altitude).
+    resend_accepted: bool = True
 
 
 class Mission:
@@ -84,6 +89,8 @@ class Mission:
         if self.started_s is None:
             self.started_s = self.sent_s = now_s
             self.texts_at_start = client.status.texts_seen
+            if step.command is not None:
+                client.status.last_ack.pop(step.command, None)  # only this step's answers count
             step.send()
             return None
         if step.done():
@@ -101,10 +108,16 @@ class Mission:
             shown = f"; {step.shows()}" if step.shows is not None else ""
             why = client.status.said_since(self.texts_at_start)
             self.failure = f"{step.name}: not confirmed within {step.timeout_s:g} s{answer}{shown}{why}"
-        elif self.sent_s is not None and now_s - self.sent_s >= step.retry_s:
+        elif self.sent_s is not None and now_s - self.sent_s >= step.retry_s and not self._accepted(step, client):
             self.sent_s = now_s
             step.send()
         return None
+
+
+    @staticmethod
+    def _accepted(step: Step, client: AutopilotClient) -> bool:
+        return not step.resend_accepted and step.command is not None \
+            and client.status.last_ack.get(step.command) == mavlink.MAV_RESULT_ACCEPTED
 
 
 def mode_step(client: AutopilotClient, name: str, timeout_s: float = 5.0) -> Step:
@@ -133,13 +146,17 @@ def auto_mission(client: AutopilotClient, autopilot: str, start_height_m: float,
         return h is not None and vz is not None and abs(h - start_height_m) <= TAKEOFF_TOLERANCE_M \
             and abs(vz) <= TAKEOFF_SETTLED_MPS
 
+    asked: list[float] = []  # the altitude of the first send, kept for any retry
+
     def send_takeoff() -> None:
-        alt = start_height_m
-        if autopilot == "px4":  # PX4 reads param7 as AMSL
+        """PX4 reads param7 as AMSL: home's altitude at the first send plus the start height. Real SIH
+        moved its HOME_POSITION by up to 1.1 m during one climb; a retry asks for the same altitude."""
+        if not asked:
             home = client.status.home_altitude_m
-            alt = home + start_height_m if home is not None else float("nan")
+            asked.append(start_height_m if autopilot != "px4" else
+                         home + start_height_m if home is not None else float("nan"))
         client.send_command(mavlink.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, float("nan"), float("nan"),
-                            float("nan"), alt)
+                            float("nan"), asked[0])
         client.set_off.add(modes.takeoff_shows(autopilot))
 
     seen: set[str] = set()
@@ -162,7 +179,7 @@ def auto_mission(client: AutopilotClient, autopilot: str, start_height_m: float,
     takeoff_step = Step(f"takeoff to {start_height_m:g} m", send_takeoff,
                         at_height if autopilot != "px4" else px4_takeoff_done,
                         timeout_s=30.0, retry_s=5.0, command=mavlink.MAV_CMD_NAV_TAKEOFF, settle_s=TAKEOFF_SETTLE_S,
-                        shows=height_shown)
+                        shows=height_shown, resend_accepted=False)
     if autopilot == "px4":
         steps = [arm_step(client)]
         if takeoff:
