@@ -5,9 +5,7 @@ to ``MIS_TAKEOFF_ALT`` 2.5 m, then Hold); the bridge's is a NAV_TAKEOFF flown by
 lockstep (answering with holds) on each plant, instance 88, 127.0.0.1. Printed per trace: the climb
 (start to end of the segment or of 12 s), the peak climb rate, the time from lift-off (15 cm up: SIH's
 height estimate creeps 9 cm before the climb) to 90 % of the climb, and how far the vehicle rose above
-where it ended. PX4's source (``FlightTaskAuto.cpp``) limits a takeoff below ``MPC_LAND_ALT1`` to
-``MPC_TKO_SPEED`` and ``MPC_TKO_SPEED / MPC_TKO_RAMP_T`` (0.5 m/s^2) in its jerk-limited smoothing; the
-bridge ramps its reference at ``MPC_TKO_SPEED`` and stops it at the target:
+where it ended (``px4_takeoff.ClimbProfile``). The bridge flies PX4's rules (``sim_bridge/px4_takeoff.py``):
 
     python scripts/takeoff_profile.py
 """
@@ -15,27 +13,20 @@ bridge ramps its reference at ``MPC_TKO_SPEED`` and stops it at the target:
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
-
-from pymavlink.dialects.v20 import common as mavlink
 
 from sim_bridge.launcher import BridgeProcess
 from sim_bridge.lockstep_client import LockstepClient
+from sim_bridge.px4_takeoff import ClimbProfile
 
 ROOT = Path(__file__).resolve().parent.parent
 RATE_HZ = 50.0
 
 
 def describe(name: str, trace: list[tuple[float, float, float]]) -> str:
-    """``trace``: (t s, height m, climb rate m/s), from the start of the takeoff."""
-    start, end = trace[0][1], trace[-1][1]
-    climb = end - start
-    lift = next(t for t, z, _ in trace if z - start >= 0.15)
-    t90 = next(t for t, z, _ in trace if z - start >= 0.9 * climb)
-    peak = max(z for _, z, _ in trace)
-    return (f"{name}: climbed {climb:.2f} m, peak rate {max(v for *_, v in trace):.2f} m/s, lift-off to 90 % "
-            f"{t90 - lift:.2f} s, {peak - end:.2f} m above where it ended")
+    p = ClimbProfile.of(trace)
+    return (f"{name}: climbed {p.climb_m:.2f} m, peak rate {p.peak_rate_mps:.2f} m/s, lift-off to 90 % "
+            f"{p.liftoff_to_90_s:.2f} s, {p.above_end_m:.2f} m above where it ended")
 
 
 def real_trace() -> list[tuple[float, float, float]]:
@@ -49,18 +40,9 @@ def bridge_trace(plant: str, config: str, instance: int = 88) -> list[tuple[floa
                         "--config", str(ROOT / "config" / f"{config}.yaml")]):
         c = LockstepClient(instance)
         try:
-            c.attach(RATE_HZ)
-            tick = c.next_tick()
-            c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
-            c.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, math.nan)
-            t0, trace = tick.time_boot_ms, []
-            for _ in range(round(12 * RATE_HZ)):
-                c.answer_hold(tick)
-                tick = c.next_tick()
-                trace.append(((tick.time_boot_ms - t0) / 1000.0, -tick.position_ned[2], -tick.velocity_ned[2]))
+            return c.climb_trace(RATE_HZ, 12.0)
         finally:
             c.close()
-    return trace
 
 
 def main() -> None:

@@ -56,6 +56,7 @@ from sim_bridge.mixer import Mixer
 from sim_bridge.modes import Behaviour, Mode, Personality
 from sim_bridge.params import Params
 from sim_bridge.plant import Plant
+from sim_bridge.px4_takeoff import Px4Takeoff, TakeoffLimits
 
 # MAV_RESULT
 ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
@@ -194,6 +195,8 @@ class Autopilot:
         self._stream_start: float | None = None
         self.hold_ref = Reference(x0, y0, self.ground_z, psi=scenario.initial.yaw_rad)
         self._takeoff_alt = 0.0
+        self._px4_climb: Px4Takeoff | None = None  # PX4's takeoff under way (``px4_takeoff``)
+        self._px4_braking: Px4Takeoff | None = None  # ... and its braking in Hold once reached
         # A NAV_TAKEOFF taken while disarmed (PX4 >= 1.14): its height, and what PX4 says of it once armed
         self._takeoff_on_arming: tuple[float, tuple[tuple[int, str], ...]] | None = None
         self._tip_since: float | None = None
@@ -259,6 +262,8 @@ class Autopilot:
             return
         self.mode = mode
         self.activity = mode.behaviour
+        self._px4_climb = self._px4_braking = None
+        self.position.vmax_up = self.profile.controllers.pid.position.velocity_max_up_mps  # a takeoff ramp ends
         st = self.state
         if mode.behaviour in (Behaviour.POSITION, Behaviour.ALTITUDE, Behaviour.OFFBOARD, Behaviour.RETURN,
                               Behaviour.LAND, Behaviour.MANUAL):
@@ -419,6 +424,11 @@ class Autopilot:
         st = self.state
         self._takeoff_alt = self.ground_z + alt
         self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
+        if self.personality.is_px4:
+            zero_thrust_vz = -self.gravity / max(self.position.kv[2], 0.01)  # TakeoffHandling's ramp start
+            self._px4_climb = Px4Takeoff(TakeoffLimits.from_params(self.params), self._takeoff_alt, st.z, st.vz,
+                                         self.on_ground, self.t, self.armed_at, zero_thrust_vz,
+                                         self.profile.controllers.pid.position.velocity_max_up_mps)
 
     def land(self) -> int:
         if self.crashed:
@@ -587,7 +597,7 @@ class Autopilot:
         if b == Behaviour.MANUAL:
             target = AttitudeTarget(self.hover_thrust * self.full_thrust_n, 0.0, 0.0, self.hold_ref.psi)
             return self._fly_attitude(t, st, target)
-        return self._fly_position(t, st, self.hold_ref)
+        return self._fly_hold(t, st)
 
     def _offboard_fresh(self) -> bool:
         """ArduPilot holds level after GUID_TIMEOUT; PX4's loss is handled as a mode change."""
@@ -618,20 +628,46 @@ class Autopilot:
             self._target = target
         return self._fly_attitude(t, st, self._target)
 
+    def _fly_px4_takeoff(self, t: float, st: VehicleState, climb: Px4Takeoff) -> ControlInput:
+        """``px4_takeoff``: the climb on velocity, then Hold where its braking ends."""
+        ref = self.hold_ref
+        if climb.reached(st.z):
+            if self.after_disarm.behaviour == Behaviour.TAKEOFF:
+                self.after_disarm = self.personality.by_name("AUTO.LOITER")
+            self._enter(self.personality.by_name("AUTO.LOITER"), "takeoff complete")
+            climb.brake()
+            self._px4_climb, self._px4_braking = None, climb
+            return self._fly_hold(t, st)
+        if climb.spooling(t):
+            self.position.reset_integral()
+        self.position.vmax_up = climb.up_limit(t)
+        z, vz, az = climb.step(1.0 / self.inner_hz, st.z)
+        self.hold_ref = Reference(ref.x, ref.y, z, vz=vz, az=0.0 if climb.ramping(t) else az, psi=ref.psi)
+        return self._fly_position(t, st, self.hold_ref)
+
+    def _fly_hold(self, t: float, st: VehicleState) -> ControlInput:
+        """A position hold; PX4's Hold after its takeoff first brakes the climb's trajectory to rest."""
+        braking = self._px4_braking
+        if braking is not None:
+            z, vz, az, stopped = braking.braking_step(1.0 / self.inner_hz)
+            ref = self.hold_ref
+            self.hold_ref = Reference(ref.x, ref.y, z, vz=0.0 if stopped else vz, az=0.0 if stopped else az,
+                                      psi=ref.psi)
+            if stopped:
+                self._px4_braking = None
+        return self._fly_position(t, st, self.hold_ref)
+
     def _fly_takeoff(self, t: float, st: VehicleState) -> ControlInput:
-        speed = self.params["MPC_TKO_SPEED"] if self.personality.is_px4 else 2.5
+        if self._px4_climb is not None:
+            return self._fly_px4_takeoff(t, st, self._px4_climb)
+        speed = 2.5  # ArduCopter: WPNAV_SPEED_UP
         ref = self.hold_ref
         z = min(ref.z + speed / self.inner_hz, self._takeoff_alt)
         vz = speed if z < self._takeoff_alt else 0.0
         self.hold_ref = Reference(ref.x, ref.y, z, vz=vz, psi=ref.psi)
         if abs(st.z - self._takeoff_alt) < TAKEOFF_DONE_M:
-            if self.personality.is_px4:
-                if self.after_disarm.behaviour == Behaviour.TAKEOFF:
-                    self.after_disarm = self.personality.by_name("AUTO.LOITER")
-                self._enter(self.personality.by_name("AUTO.LOITER"), "takeoff complete")
-            else:
-                self.activity = Behaviour.OFFBOARD
-                self._event("takeoff complete (GUIDED)")
+            self.activity = Behaviour.OFFBOARD
+            self._event("takeoff complete (GUIDED)")
             self.hold_ref = Reference(ref.x, ref.y, self._takeoff_alt, psi=ref.psi)  # hold the takeoff altitude
         return self._fly_position(t, st, self.hold_ref)
 
@@ -786,7 +822,9 @@ class Autopilot:
         self.plant.advance(u, steps)
         self.steps += steps
         st = self.plant.true_state()
-        if st.z < self.ground_z:
+        if st.z < self.ground_z and self.on_ground:  # a lift-off not yet made: rotors keep spinning up
+            self.plant.rest_on_ground(self.ground_z)
+        elif st.z < self.ground_z:
             self._touchdown(st)
         else:
             self.on_ground = False

@@ -324,6 +324,14 @@ class F450Plant:
     def thrust_max_n(self) -> float:
         return 4.0 * self.mixer.thrust_max_n
 
+    def rest_on_ground(self, ground_z: float) -> None:
+        yaw = self.true_state().psi
+        self._s[2] = ground_z
+        self._s[3:6] = 0.0
+        self._s[6:10] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+        self._s[10:13] = 0.0
+        self._truth = None
+
     def quaternion(self) -> tuple[float, float, float, float]:
         """True attitude ``(w, x, y, z)``, body FLU to inertial ENU (for telemetry and checks)."""
         return tuple(self._s[6:10].tolist())  # type: ignore[return-value]

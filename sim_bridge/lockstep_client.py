@@ -166,21 +166,37 @@ class LockstepClient:
         answer(tick)
         return tick
 
-    def takeoff(self, rate_hz: float, altitude_m: float = 2.5) -> Tick:
-        """Attach, arm, NAV_TAKEOFF (PX4: to MIS_TAKEOFF_ALT), answer with holds until settled in Hold."""
+    def _arm_and_take_off(self, rate_hz: float) -> Tick:
         if self.attach(rate_hz) != 0:
             raise RuntimeError("lockstep attach refused")
         tick = self.next_tick()
         if self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) or self.command(
                 mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, math.nan):
             raise RuntimeError("arm or takeoff refused")
+        return tick
+
+    def takeoff(self, rate_hz: float) -> Tick:
+        """Attach, arm, NAV_TAKEOFF (PX4: to MIS_TAKEOFF_ALT), answer with holds until at rest in Hold
+        (PX4's Hold stops short of the takeoff altitude: ``px4_takeoff``)."""
+        tick = self._arm_and_take_off(rate_hz)
+        still = 0
         for _ in range(round(20 * rate_hz)):
             self.answer_hold(tick)
             tick = self.next_tick()
-            if (self.mode() == PX4_HOLD and abs(tick.position_ned[2] + altitude_m) < 0.03
-                    and abs(tick.velocity_ned[2]) < 0.02):
+            still = still + 1 if self.mode() == PX4_HOLD and abs(tick.velocity_ned[2]) < 0.02 else 0
+            if still >= 0.5 * rate_hz and -tick.position_ned[2] > 1.5:
                 return tick
         raise BridgeTimeoutError(f"takeoff did not settle: {tick}")
+
+    def climb_trace(self, rate_hz: float, seconds: float) -> list[tuple[float, float, float]]:
+        """Arm and NAV_TAKEOFF, answered with holds: (t s from the command, height m, climb rate m/s)."""
+        tick = self._arm_and_take_off(rate_hz)
+        t0, trace = tick.time_boot_ms, []
+        for _ in range(round(seconds * rate_hz)):
+            self.answer_hold(tick)
+            tick = self.next_tick()
+            trace.append(((tick.time_boot_ms - t0) / 1000.0, -tick.position_ned[2], -tick.velocity_ned[2]))
+        return trace
 
     def fly_until_mode(self, tick: Tick, custom_mode: int, answer: Callable[[Tick], None], rate_hz: float,
                        timeout_s: float = 1.5) -> Tick:

@@ -166,6 +166,12 @@ class PaperPlant:
     def thrust_max_n(self) -> float:
         return math.inf
 
+    def rest_on_ground(self, ground_z: float) -> None:
+        self._s[2] = ground_z
+        self._s[3:8] = 0.0  # velocity, roll, pitch
+        self._s[9:12] = 0.0
+        self._truth = None
+
     def true_state(self) -> VehicleState:
         """Built once per state (the bridge asks up to five times per tick; only ``reset`` and ``advance``
         change it)."""

@@ -44,6 +44,11 @@ class Plant(Protocol):
         """At rest at ``position`` (ENU, m), level, heading ``yaw`` (rad, ENU); time back to 0, generators
         reseeded, so a reset plant repeats its run exactly."""
 
+    def rest_on_ground(self, ground_z: float) -> None:
+        """A step ended below the ground while the vehicle was on it: back on the ground, level, still,
+        heading kept. Unlike ``reset``, rotors, actuator lag, time and generators run on, so thrust that
+        ramps up over several steps (PX4's takeoff) lifts off once it suffices."""
+
     def advance(self, u: ControlInput, steps: int = 1) -> None:
         """Integrate ``steps`` physics steps with ``u`` held (zero-order hold); called once per attitude period."""
 

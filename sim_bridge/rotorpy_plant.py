@@ -199,6 +199,14 @@ class RotorpyPlant:
     def thrust_max_n(self) -> float:
         return 4.0 * self.mixer.thrust_max_n
 
+    def rest_on_ground(self, ground_z: float) -> None:
+        yaw = self.true_state().psi
+        s = self.state
+        s["x"][2] = ground_z
+        s["v"] = np.zeros(3)
+        s["q"] = np.array([0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)])
+        s["w"] = np.zeros(3)
+
     def quaternion(self) -> tuple[float, float, float, float]:
         """True attitude ``(w, x, y, z)``, body FLU to inertial ENU."""
         x, y, z, w = self.state["q"].tolist()

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from sim_bridge import px4_takeoff
 from sim_bridge.attitude_shaping import segment_steps
 from sim_bridge.launcher import BridgeProcess
 from sim_bridge.lockstep_client import LockstepClient, Tick
@@ -182,3 +183,27 @@ def test_a_mode_change_shows_when_each_autopilot_sends_its_heartbeat_and_starts_
         (origin,) = [e for e in events if "scenario time 0" in e]
         assert "first HEARTBEAT in the companion's mode" in origin
         assert 0 <= shown.time_boot_ms - round(float(origin.split()[0]) * 1000) <= 10, (origin, shown)
+
+
+def test_px4_takeoff_climbs_as_sih_did_and_holds_short_of_its_altitude() -> None:
+    """PX4's takeoff (``sim_bridge/px4_takeoff.py``) against SIH's recorded one: peak climb rate and
+    lift-off to 90 % of the climb within 20 %, the climb within 10 %, no overshoot; Hold settles short of
+    the 2.5 m as SIH's did (0.20-0.24 m), not at it. Before: 1.80 m/s, 1.24 s, 0.20 m of overshoot."""
+    real = px4_takeoff.ClimbProfile.of([(r[0], -r[3], -r[6]) for r in trace("px4")["segments"]["takeoff"]["position"]])
+    instance = 266
+    with BridgeProcess(["--instance", str(instance), "--lockstep", "--lockstep-timeout", "5", "--no-gcs",
+                        "--plant", "f450", "--autopilot", "px4"]):
+        c = LockstepClient(instance)
+        try:
+            flown = c.climb_trace(50.0, 12.0)
+            mode = c.mode()
+        finally:
+            c.close()
+    bridge = px4_takeoff.ClimbProfile.of(flown)
+    print(f"bridge {bridge}\nreal {real}")
+    assert mode == 50593792  # AUTO.LOITER
+    assert bridge.peak_rate_mps == pytest.approx(real.peak_rate_mps, rel=TOLERANCE)
+    assert bridge.liftoff_to_90_s == pytest.approx(real.liftoff_to_90_s, rel=TOLERANCE)
+    assert bridge.climb_m == pytest.approx(real.climb_m, rel=0.10)
+    assert bridge.above_end_m < 0.05
+    assert 0.1 < 2.5 - bridge.climb_m < 0.35

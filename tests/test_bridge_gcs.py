@@ -179,12 +179,18 @@ def _hold(c: LockstepClient, tick: Tick, seconds: float) -> Tick:
 
 
 def _climb_to(c: LockstepClient, tick: Tick, up_m: float, timeout_s: float = 20.0) -> Tick:
+    """Until at rest in Hold, near a takeoff's altitude: the navigator calls the takeoff reached
+    NAV_MC_ALT_RAD (0.8 m) below it and Hold stops where the climb's braking ends (real SIH from the ground:
+    0.2-0.35 m short; the bridge's 0.15 m short, and 0.06 m over from 2.35 m up, where SIH was not flown;
+    ``sim_bridge/px4_takeoff.py``)."""
+    still = 0
     for _ in range(round(timeout_s * RATE_HZ)):
         c.answer_hold(tick)
         tick = c.next_tick()
-        if abs(-tick.position_ned[2] - up_m) < 0.05 and abs(tick.velocity_ned[2]) < 0.05 and c.mode() == HOLD:
+        still = still + 1 if abs(tick.velocity_ned[2]) < 0.02 and c.mode() == HOLD else 0
+        if still >= RATE_HZ / 2 and up_m - 0.45 < -tick.position_ned[2] < up_m + 0.15:
             return tick
-    raise AssertionError(f"did not settle at {up_m} m: {tick.position_ned}, mode {c.mode()}")
+    raise AssertionError(f"did not come to rest near {up_m} m: {tick.position_ned}, mode {c.mode()}")
 
 
 def test_px4_takeoff_reads_param7_as_amsl_says_its_default_and_never_descends() -> None:
@@ -200,8 +206,9 @@ def test_px4_takeoff_reads_param7_as_amsl_says_its_default_and_never_descends() 
             assert c.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, HOME_AMSL_M + 5.0) == ACCEPTED
             tick = _climb_to(c, tick, 5.0)  # AMSL 493 m: 5 m above home
             assert c.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5.0) == ACCEPTED  # MAVProxy `takeoff 5`
+            before = -tick.position_ned[2]
             tick = _hold(c, tick, 3.0)
-            assert abs(-tick.position_ned[2] - 5.0) < 0.1  # 5 m AMSL is below it: it stays, and says so
+            assert abs(-tick.position_ned[2] - before) < 0.1  # 5 m AMSL is below it: it stays, and says so
             assert c.statustext[-1] == "Already higher than takeoff altitude"
         finally:
             c.close()

@@ -297,21 +297,29 @@ def _select(c: LockstepClient, tick: Tick, custom_mode: int, answer) -> tuple[li
 
 
 def _arm_and_climb_into_hold(c: LockstepClient, tick: Tick) -> Tick:
-    """Arm in AUTO.TAKEOFF and answer with holds until PX4 switches to Hold at the top of its takeoff."""
+    """Arm in AUTO.TAKEOFF and answer with holds until PX4 has switched to Hold near the top of its takeoff
+    and come to rest there: short of the takeoff's altitude, as real PX4 stops (``sim_bridge/px4_takeoff.py``)."""
     assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
+    still = 0
     for _ in range(round(15 * RATE_HZ)):
         c.answer_hold(tick)
         tick = c.next_tick()
-        if c.mode() == HOLD:
+        still = still + 1 if c.mode() == HOLD and abs(tick.velocity_ned[2]) < 0.02 else 0
+        if still >= RATE_HZ / 2:
             break
     return tick
+
+
+def stopped_short_of(tick: Tick, alt_m: float) -> bool:
+    """Real SIH held 0.2-0.35 m below a 2.5 m takeoff; the bridge's PX4 0.15 m."""
+    return 0.05 < alt_m + tick.position_ned[2] < 0.45
 
 
 def test_disarmed_px4_takes_any_mode_and_checks_it_when_arming(tmp_path: Path) -> None:
     """PX4 >= 1.14 (``UserModeIntention.cpp``), as real SIH did: disarmed, OFFBOARD with no stream and LAND are
     taken (each DO_SET_MODE acknowledged twice, ACCEPTED both times) but arming in them is refused in PX4's
-    words; armed in AUTO.TAKEOFF the vehicle takes off to MIS_TAKEOFF_ALT and holds there; landed by AUTO.LAND
-    and disarmed, it is back in Hold."""
+    words; armed in AUTO.TAKEOFF the vehicle takes off towards MIS_TAKEOFF_ALT and holds just short of it;
+    landed by AUTO.LAND and disarmed, it is back in Hold."""
     nan = math.nan
     with lockstep_bridge(380, tmp_path) as (c, _):
         assert c.attach(RATE_HZ) == ACCEPTED
@@ -334,7 +342,7 @@ def test_disarmed_px4_takes_any_mode_and_checks_it_when_arming(tmp_path: Path) -
         assert c.prearm_ok() is True
         tick = _arm_and_climb_into_hold(c, tick)
         assert c.mode() == HOLD and c.armed()
-        assert tick.position_ned[2] == pytest.approx(-c.param("MIS_TAKEOFF_ALT"), abs=0.2)
+        assert stopped_short_of(tick, c.param("MIS_TAKEOFF_ALT")), tick.position_ned
         assert "Using default takeoff altitude: 2.5 m" in c.statustext
         assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 6) == ACCEPTED  # AUTO.LAND, then disarmed on the ground
         for _ in range(round(20 * RATE_HZ)):
@@ -367,5 +375,5 @@ def test_a_nav_takeoff_while_disarmed_waits_for_arming(tmp_path: Path) -> None:
         assert not c.armed() and tick.position_ned[2] == pytest.approx(0.0, abs=0.01)  # nothing until armed
         assert not any("takeoff altitude" in text for text in c.statustext), c.statustext  # real SIH: said at arming
         tick = _arm_and_climb_into_hold(c, tick)
-        assert c.mode() == HOLD and tick.position_ned[2] == pytest.approx(-2.5, abs=0.2)
+        assert c.mode() == HOLD and stopped_short_of(tick, 2.5), tick.position_ned
         assert "Using default takeoff altitude: 2.5 m" in c.statustext

@@ -229,7 +229,9 @@ class PidPosition:
         if speed > self.vmax_xy:
             vx_sp *= self.vmax_xy / speed
             vy_sp *= self.vmax_xy / speed
-        vz_sp = clamp(kpz * (ref.z - st.z) + ref.vz, -self.vmax_down, self.vmax_up)
+        # PX4's order (``constrain``): the upward limit wins, so a negative one (its takeoff ramp) means no thrust
+        vz_sp = kpz * (ref.z - st.z) + ref.vz
+        vz_sp = self.vmax_up if vz_sp > self.vmax_up else max(vz_sp, -self.vmax_down)
         ex, ey, ez = vx_sp - st.vx, vy_sp - st.vy, vz_sp - st.vz
         dx, dy, dz = self.accel
         ax = ref.ax + kvx * ex + ix + kdx * (ref.ax - dx.update(st.vx, dt))
@@ -247,6 +249,10 @@ class PidPosition:
         g = self.gravity
         self.integral = [ix + kix * ex * dt, iy + kiy * ey * dt, clamp(iz + kiz * ez * dt, -g, g)]
         return target
+
+    def reset_integral(self) -> None:
+        """PX4 holds its integrators at zero until a takeoff's ramp begins."""
+        self.integral = [0.0, 0.0, 0.0]
 
     def horizontal_velocity_gain(self) -> float:
         return max(self.kv[0], self.kv[1])
