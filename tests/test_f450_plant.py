@@ -425,3 +425,24 @@ def test_the_reported_state_follows_every_step_and_reset(kind: str) -> None:
     assert fallen.z < 0.0 and fallen.vz < 0.0 and fallen != first
     plant.reset((3.0, 0.0, 5.0))
     assert (plant.true_state().x, plant.true_state().z, plant.true_state().vz) == (3.0, 5.0, 0.0)
+
+
+def test_resting_on_the_ground_keeps_the_rotors_time_and_wind_running() -> None:
+    """The bridge's ground contact after a tick that did not lift off (``Plant.rest_on_ground``): back on
+    the ground, level and still, heading kept; rotor speeds, time and the wind go on, so a thrust ramped
+    over many ticks (PX4's takeoff) spins the rotors up and lifts off. ``reset`` would restart all three."""
+    scn = scenario(wind=Wind(steady_mps=(3.0, 0.0, 0.0), turbulence_std_mps=0.6, turbulence_time_constant_s=2.0))
+    plant = make(scn=scn, position=(1.0, 0.0, 0.0), yaw=0.4)
+    up = ControlInput(1.6 * WEIGHT, 0.01, 0.0, 0.0)
+    lifted_after = None
+    for tick in range(200):  # 4 ms ticks
+        plant.advance(up, 4)
+        if plant.true_state().z >= 0.0:
+            lifted_after = tick
+            break
+        speeds, t = plant.rotor_speeds(), plant.t
+        plant.rest_on_ground(0.0)
+        s = plant.true_state()
+        assert (s.z, s.vx, s.vy, s.vz, s.phi, s.theta, s.p, s.q, s.r) == pytest.approx((0.0,) * 9, abs=1e-12)
+        assert s.psi == pytest.approx(0.4, abs=1e-3) and plant.rotor_speeds() == speeds and plant.t == t
+    assert lifted_after is not None and lifted_after > 0, lifted_after  # the first ticks stay down: rotors lag
