@@ -56,6 +56,7 @@ from sim_bridge.mixer import Mixer
 from sim_bridge.modes import Behaviour, Mode, Personality
 from sim_bridge.params import Params
 from sim_bridge.plant import Plant
+from sim_bridge.px4_hold import HoldApproach
 from sim_bridge.px4_takeoff import Px4Takeoff, TakeoffLimits
 
 # MAV_RESULT
@@ -67,6 +68,7 @@ CRASH_SPEED_MPS = 3.0  # touchdown faster than this is a hard impact
 TIP_TIME_S = 0.3  # PX4 FD_FAIL_R_TTRI / FD_FAIL_P_TTRI
 LANDED_SPEED_MPS = 0.3
 TAKEOFF_DONE_M = 0.15  # within this of the takeoff altitude: takeoff complete
+HOLD_APPROACH_MIN_MPS = 0.05  # PX4's Hold entered faster than this flies to its stop point
 MIN_THRUST = 0.12  # PX4 MPC_THR_MIN
 # ... but at most this share of the hover thrust: an airframe set up for an overpowered vehicle keeps its
 # minimum below hover, or it cannot descend (the paper profile's 100 N hovers at 0.118: at 0.12 its LAND
@@ -197,6 +199,7 @@ class Autopilot:
         self._takeoff_alt = 0.0
         self._px4_climb: Px4Takeoff | None = None  # PX4's takeoff under way (``px4_takeoff``)
         self._px4_braking: Px4Takeoff | None = None  # ... and its braking in Hold once reached
+        self._px4_approach: HoldApproach | None = None  # PX4's Hold flying to its stop point
         # A NAV_TAKEOFF taken while disarmed (PX4 >= 1.14): its height, and what PX4 says of it once armed
         self._takeoff_on_arming: tuple[float, tuple[tuple[int, str], ...]] | None = None
         self._tip_since: float | None = None
@@ -262,7 +265,7 @@ class Autopilot:
             return
         self.mode = mode
         self.activity = mode.behaviour
-        self._px4_climb = self._px4_braking = None
+        self._px4_climb = self._px4_braking = self._px4_approach = None
         self.position.vmax_up = self.profile.controllers.pid.position.velocity_max_up_mps  # a takeoff ramp ends
         st = self.state
         if mode.behaviour in (Behaviour.POSITION, Behaviour.ALTITUDE, Behaviour.OFFBOARD, Behaviour.RETURN,
@@ -270,6 +273,10 @@ class Autopilot:
             self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
         if mode.name == "AUTO.LOITER" and self.personality.is_px4 and not self.on_ground:
             self.hold_ref = self._px4_stop_point(st)
+            if math.hypot(st.vx, st.vy) > HOLD_APPROACH_MIN_MPS:
+                p = self.params
+                self._px4_approach = HoldApproach(st.x, st.y, st.vx, st.vy, self.hold_ref, p["MPC_JERK_AUTO"],
+                                                  p["MPC_ACC_HOR"], p["MPC_XY_CRUISE"])
         if mode.behaviour == Behaviour.RETURN:
             self._start_return(st)
         self._clock_on_heartbeat = mode.name == self.personality.companion_mode
@@ -646,16 +653,24 @@ class Autopilot:
         return self._fly_position(t, st, self.hold_ref)
 
     def _fly_hold(self, t: float, st: VehicleState) -> ControlInput:
-        """A position hold; PX4's Hold after its takeoff first brakes the climb's trajectory to rest."""
-        braking = self._px4_braking
-        if braking is not None:
-            z, vz, az, stopped = braking.braking_step(1.0 / self.inner_hz)
-            ref = self.hold_ref
-            self.hold_ref = Reference(ref.x, ref.y, z, vz=0.0 if stopped else vz, az=0.0 if stopped else az,
-                                      psi=ref.psi)
+        """A position hold. PX4's Hold flies to its stop point (``px4_hold``) and, after its takeoff, first
+        brakes the climb (``px4_takeoff``); each on its own axes."""
+        dt = 1.0 / self.inner_hz
+        ref = self.hold_ref
+        if self._px4_approach is not None:
+            flown, arrived = self._px4_approach.step(dt)
+            ref = Reference(flown.x, flown.y, ref.z, flown.vx, flown.vy, ref.vz, flown.ax, flown.ay, ref.az,
+                            psi=ref.psi)
+            if arrived:
+                self._px4_approach = None
+        if self._px4_braking is not None:
+            z, vz, az, stopped = self._px4_braking.braking_step(dt)
+            ref = Reference(ref.x, ref.y, z, ref.vx, ref.vy, 0.0 if stopped else vz, ref.ax, ref.ay,
+                            0.0 if stopped else az, psi=ref.psi)
             if stopped:
                 self._px4_braking = None
-        return self._fly_position(t, st, self.hold_ref)
+        self.hold_ref = ref
+        return self._fly_position(t, st, ref)
 
     def _fly_takeoff(self, t: float, st: VehicleState) -> ControlInput:
         if self._px4_climb is not None:

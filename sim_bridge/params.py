@@ -50,6 +50,7 @@ def _px4_specs(hover_thrust: float) -> tuple[ParamSpec, ...]:
         ParamSpec("NAV_MC_ALT_RAD", 0.8, False, 0.05, 200.0, "altitude acceptance radius, m (takeoff reached)"),
         ParamSpec("MPC_LAND_SPEED", 0.7, False, 0.1, 5.0, "landing descent rate, m/s"),
         ParamSpec("MPC_ACC_HOR", 3.0, False, 2.0, 15.0, "auto horizontal acceleration, m/s^2 (Hold's stop point)"),
+        ParamSpec("MPC_XY_CRUISE", 5.0, False, 0.5, 20.0, "auto horizontal cruise speed, m/s (Hold's approach)"),
         ParamSpec("RTL_RETURN_ALT", 60.0, False, 0.0, 1000.0, "Return: altitude above home, m (cone-limited)"),
         ParamSpec("RTL_DESCEND_ALT", 30.0, False, 0.0, 1000.0, "Return: loiter altitude above home before landing, m"),
         ParamSpec("RTL_LAND_DELAY", 0.0, False, -1.0, 300.0, "Return: wait before landing, s (-1: loiter, no landing)"),

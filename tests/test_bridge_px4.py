@@ -229,8 +229,9 @@ def test_protocol_details(tmp_path: Path) -> None:
 
 def test_hold_at_speed_brakes_to_where_px4_projects_the_stop(tmp_path: Path) -> None:
     """PX4's Hold loiters at the stop point ``Navigator::preproject_stop_point`` projects from the
-    velocity (``v (v / (2 MPC_ACC_HOR) + 0.6 s)``), not where Hold was engaged: it brakes ahead and does
-    not fly back. Real SIH from 2.53 m/s: 2.91 m (``docs/real-sitl.md``)."""
+    velocity (``v (v / (2 MPC_ACC_HOR) + 0.6 s)``), not where Hold was engaged, and flies there along a
+    jerk-limited trajectory (``sim_bridge/px4_hold.py``): it brakes ahead and does not fly back. Real SIH
+    from 2.53 m/s: 2.91 m (``docs/real-sitl.md``)."""
     with lockstep_bridge(373, tmp_path) as (c, _):
         tick = takeoff(c)
         ahead = lambda t: c.answer_position(t, t.position_ned[0] + 2.6, 0.0, -2.5)  # noqa: E731 - about 2.5 m/s north
@@ -250,7 +251,7 @@ def test_hold_at_speed_brakes_to_where_px4_projects_the_stop(tmp_path: Path) -> 
     print(f"Hold from {speed:.2f} m/s: projected {projected:.2f} m, travelled {travelled:.2f} m, "
           f"max {max(north):.2f} m")
     assert 0.9 * projected <= travelled <= 1.3 * projected, (speed, projected, travelled)
-    assert max(north) - travelled < 0.15 * projected, "it flew past the stop point and back"
+    assert max(north) - travelled < 0.1, "it flew past the stop point and back"  # a step to it: 0.35 m
     assert math.hypot(*tick.velocity_ned[:2]) < 0.1
 
 
