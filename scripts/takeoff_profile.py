@@ -23,10 +23,18 @@ ROOT = Path(__file__).resolve().parent.parent
 RATE_HZ = 50.0
 
 
+def braking(trace: list[tuple[float, float, float]]) -> str:
+    """Hold's stop: from the last sample climbing at 0.6 m/s or more to the next below 0.1 m/s."""
+    i = max(k for k, (*_, v) in enumerate(trace) if v >= 0.6)
+    j = next(k for k in range(i, len(trace)) if trace[k][2] < 0.1)
+    return (f"braked from {trace[i][2]:.2f} m/s to below 0.1 m/s in {trace[j][0] - trace[i][0]:.2f} s and "
+            f"{trace[j][1] - trace[i][1]:.2f} m")
+
+
 def describe(name: str, trace: list[tuple[float, float, float]]) -> str:
     p = ClimbProfile.of(trace)
     return (f"{name}: climbed {p.climb_m:.2f} m, peak rate {p.peak_rate_mps:.2f} m/s, lift-off to 90 % "
-            f"{p.liftoff_to_90_s:.2f} s, {p.above_end_m:.2f} m above where it ended")
+            f"{p.liftoff_to_90_s:.2f} s, {p.above_end_m:.2f} m above where it ended; {braking(trace)}")
 
 
 def real_trace() -> list[tuple[float, float, float]]:

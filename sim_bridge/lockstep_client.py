@@ -178,15 +178,20 @@ class LockstepClient:
     def takeoff(self, rate_hz: float) -> Tick:
         """Attach, arm, NAV_TAKEOFF (PX4: to MIS_TAKEOFF_ALT), answer with holds until at rest in Hold
         (PX4's Hold stops short of the takeoff altitude: ``px4_takeoff``)."""
-        tick = self._arm_and_take_off(rate_hz)
+        return self.until_at_rest_in_hold(self._arm_and_take_off(rate_hz), rate_hz, above_m=1.5)
+
+    def until_at_rest_in_hold(self, tick: Tick, rate_hz: float, above_m: float = 0.0, timeout_s: float = 20.0,
+                              below_m: float = math.inf) -> Tick:
+        """Answer with holds until PX4's Hold shows, the climb rate has stayed under 0.02 m/s for 0.5 s and
+        the height is between ``above_m`` and ``below_m``; that tick, or BridgeTimeoutError."""
         still = 0
-        for _ in range(round(20 * rate_hz)):
+        for _ in range(round(timeout_s * rate_hz)):
             self.answer_hold(tick)
             tick = self.next_tick()
             still = still + 1 if self.mode() == PX4_HOLD and abs(tick.velocity_ned[2]) < 0.02 else 0
-            if still >= 0.5 * rate_hz and -tick.position_ned[2] > 1.5:
+            if still >= 0.5 * rate_hz and above_m < -tick.position_ned[2] < below_m:
                 return tick
-        raise BridgeTimeoutError(f"takeoff did not settle: {tick}")
+        raise BridgeTimeoutError(f"not at rest in Hold between {above_m} and {below_m} m: {tick}, mode {self.mode()}")
 
     def climb_trace(self, rate_hz: float, seconds: float) -> list[tuple[float, float, float]]:
         """Arm and NAV_TAKEOFF, answered with holds: (t s from the command, height m, climb rate m/s)."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from rasmc_offboard.core.types import Reference
-from sim_bridge.smoothing import JerkLimitedAxis, max_speed_from_distance
+from sim_bridge.smoothing import JerkLimitedAxis
 
 ARRIVED_M = 0.005  # within this of the stop point and ...
 ARRIVED_MPS = 0.005  # ... slower than this: the approach is over
@@ -36,8 +36,7 @@ class HoldApproach:
         axis = self.axis
         axis.update(dt)
         remaining = self.distance - axis.x
-        speed = min(axis.max_vel, max_speed_from_distance(axis.max_jerk, axis.max_accel, abs(remaining)))
-        axis.set_velocity(math.copysign(speed, remaining))
+        axis.head_for(remaining)
         arrived = abs(remaining) < ARRIVED_M and abs(axis.v) < ARRIVED_MPS
         if arrived:
             return self.target, True

@@ -12,8 +12,9 @@ Three pieces of PX4 (upstream main after v1.17), each a rule the bridge's PX4 fo
   Hold, which loiters where the climb's braking ends.
 
 How Hold brakes is measured, not read: real SIH (``tests/data/real_sitl/px4_sih.json``) braked from
-0.64 m/s to rest in about 1.4 s and 0.45 m, the takeoff's own 0.5 m/s^2 with ``MPC_JERK_AUTO``, and
-stopped 0.24 m below a 2.5 m takeoff without overshoot (a node's ``--auto`` flight: 0.20 m).
+0.63 m/s to below 0.1 m/s in 1.55 s and 0.45 m (``scripts/takeoff_profile.py``), about the takeoff's own
+0.5 m/s^2 with ``MPC_JERK_AUTO``, and stopped 0.24 m below a 2.5 m takeoff without overshoot (a node's
+``--auto`` flight: its setpoint 0.33 m).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from sim_bridge.params import Params
-from sim_bridge.smoothing import JerkLimitedAxis, max_speed_from_distance
+from sim_bridge.smoothing import JerkLimitedAxis
 
 GROUND_START_VZ = -0.7  # m/s, z up: FlightTaskAuto::reActivate on the ground
 
@@ -46,7 +47,8 @@ class TakeoffLimits:
 
 
 class Px4Takeoff:
-    """One takeoff from height ``z`` to ``target_z``; ``reference`` each control step, then ``braking``."""
+    """One takeoff from height ``z`` to ``target_z``: ``step`` each control step until ``reached``, then
+    ``brake`` and ``braking_step`` in Hold."""
 
     def __init__(self, limits: TakeoffLimits, target_z: float, z: float, vz: float, on_ground: bool,
                  now_s: float, armed_at_s: float, zero_thrust_vz: float, climb_limit: float) -> None:
@@ -85,9 +87,7 @@ class Px4Takeoff:
         """Height, climb rate and acceleration of the reference for the vehicle now at ``z``."""
         self.axis.update(dt)
         self.axis.x = z  # forceSetPosition: the climb is flown on velocity
-        distance = self.target_z - z
-        speed = min(self.limits.speed, max_speed_from_distance(self.limits.jerk, self.axis.max_accel, abs(distance)))
-        self.axis.set_velocity(speed if distance > 0.0 else -speed)
+        self.axis.head_for(self.target_z - z)
         return self.axis.x, self.axis.v, self.axis.a
 
     def reached(self, z: float) -> bool:

@@ -56,6 +56,12 @@ class JerkLimitedAxis:
             t2 = (-0.5 * t1 * t1 * j - t1 * t3 * j - t1 * a0 + 0.5 * t3 * t3 * j - t3 * a0 + dv) / den
         self._durations = (t1, max(t2, 0.0), t3)
 
+    def head_for(self, distance: float) -> None:
+        """Aim at a point ``distance`` ahead (signed): the fastest velocity from which the axis can still
+        stop there (``PositionSmoothing::_generateVelocitySetpoint``)."""
+        speed = min(self.max_vel, max_speed_from_distance(self.max_jerk, self.max_accel, abs(distance)))
+        self.set_velocity(math.copysign(speed, distance))
+
     def update(self, dt: float) -> None:
         """Advance ``dt`` along the planned profile (``updateTraj``)."""
         self._t += dt

@@ -183,14 +183,7 @@ def _climb_to(c: LockstepClient, tick: Tick, up_m: float, timeout_s: float = 20.
     NAV_MC_ALT_RAD (0.8 m) below it and Hold stops where the climb's braking ends (real SIH from the ground:
     0.2-0.35 m short; the bridge's 0.15 m short, and 0.06 m over from 2.35 m up, where SIH was not flown;
     ``sim_bridge/px4_takeoff.py``)."""
-    still = 0
-    for _ in range(round(timeout_s * RATE_HZ)):
-        c.answer_hold(tick)
-        tick = c.next_tick()
-        still = still + 1 if abs(tick.velocity_ned[2]) < 0.02 and c.mode() == HOLD else 0
-        if still >= RATE_HZ / 2 and up_m - 0.45 < -tick.position_ned[2] < up_m + 0.15:
-            return tick
-    raise AssertionError(f"did not come to rest near {up_m} m: {tick.position_ned}, mode {c.mode()}")
+    return c.until_at_rest_in_hold(tick, RATE_HZ, above_m=up_m - 0.45, below_m=up_m + 0.15, timeout_s=timeout_s)
 
 
 def test_px4_takeoff_reads_param7_as_amsl_says_its_default_and_never_descends() -> None:

@@ -301,14 +301,7 @@ def _arm_and_climb_into_hold(c: LockstepClient, tick: Tick) -> Tick:
     """Arm in AUTO.TAKEOFF and answer with holds until PX4 has switched to Hold near the top of its takeoff
     and come to rest there: short of the takeoff's altitude, as real PX4 stops (``sim_bridge/px4_takeoff.py``)."""
     assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
-    still = 0
-    for _ in range(round(15 * RATE_HZ)):
-        c.answer_hold(tick)
-        tick = c.next_tick()
-        still = still + 1 if c.mode() == HOLD and abs(tick.velocity_ned[2]) < 0.02 else 0
-        if still >= RATE_HZ / 2:
-            break
-    return tick
+    return c.until_at_rest_in_hold(tick, RATE_HZ, timeout_s=15.0)
 
 
 def stopped_short_of(tick: Tick, alt_m: float) -> bool:

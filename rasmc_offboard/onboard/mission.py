@@ -113,7 +113,6 @@ class Mission:
             step.send()
         return None
 
-
     @staticmethod
     def _accepted(step: Step, client: AutopilotClient) -> bool:
         return not step.resend_accepted and step.command is not None \
