@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+KERNELS := $(VENV)/.kernels
 
 .PHONY: test demo lint bench clean
 
@@ -12,32 +13,38 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
-test: $(STAMP)
+# The plants' kernels compiled ahead of time (sim_bridge/compiled.py): each process that steps a plant then
+# starts 0.9 s sooner. Without a C compiler it says so, and the plants use Numba's JIT.
+$(KERNELS): $(STAMP) sim_bridge/kernels.py
+	$(BIN)/python -m sim_bridge.compiled
+	touch $(KERNELS)
+
+test: $(KERNELS)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
-demo: $(STAMP)
+demo: $(KERNELS)
 	$(BIN)/python -m rasmc_offboard.lab.demo
 
-bench: $(STAMP)
+bench: $(KERNELS)
 	$(BIN)/rasmc-offboard bench --json out/bench.json
 
 .PHONY: results
-results: $(STAMP)
+results: $(KERNELS)
 	$(BIN)/python -m rasmc_offboard.lab.results_doc
 
 # Opt-in, not part of `make test` or .ci/run: the node against real ArduCopter and PX4 SITL, in real
 # time (about 20 min). ARDUPILOT_DIR and PX4_DIR name the built trees; a missing one skips its tests
 # and says how to build it (docs/real-sitl.md). Run it in its own network namespace on a shared machine.
 .PHONY: test-real-sitl
-test-real-sitl: $(STAMP)
+test-real-sitl: $(KERNELS)
 	$(BIN)/python -m pytest -v -rs tests_real_sitl
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
 clean:
-	rm -rf $(VENV) out .pytest_cache .ruff_cache
+	rm -rf $(VENV) out .pytest_cache .ruff_cache sim_bridge/_aot
 
 # --- the onboard service (docs/deployment.md) -------------------------------------------------
 # Paths and the user are the unit's (systemd/rasmc-offboard.service): change them together.

@@ -18,6 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import rasmc_offboard.lab.report as report
 import rasmc_offboard.lab.sitl as sitl
 import rasmc_offboard.onboard.fly as fly
 
@@ -47,8 +48,8 @@ def main() -> None:
     if args.any_core:
         sitl.one_core = lambda bridge_pid: None
     phases: dict[str, float] = {}
-    for name in ("_wait_ready", "build_report"):
-        timed(phases, name)
+    timed(phases, "_wait_ready")
+    timed(phases, "build_report", report)  # run_sitl imports it after the flight
     timed(phases, "run_fly", fly)  # run_sitl imports it while the bridge starts
     for _ in range(args.flights):
         phases.clear()

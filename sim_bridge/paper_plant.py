@@ -6,10 +6,9 @@ classical RK4 at a fixed step; the scenario's time-varying disturbance and fault
 evaluated at each stage time, so the integrator keeps its order under the paper's
 sin(3 pi t) forcing.
 
-The stepping kernel is compiled with Numba: it runs 1,000 times per simulated second, and
-compiled it costs about 1 us a step against about 20 us in pure Python, which is what makes
-the offline runner, lockstep SITL and campaigns fast. Only the simulator needs Numba; the
-onboard node never imports this module.
+The stepping kernel is ``kernels.paper_advance``, compiled (``compiled.py``): it runs 1,000 times
+per simulated second, about 1.4 us a step against about 20 us in pure Python. Only the simulator
+needs it; the onboard node never imports this module.
 """
 
 from __future__ import annotations
@@ -17,16 +16,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from rasmc_offboard.core.plant_params import PaperPlantParams
 from rasmc_offboard.core.profile import Profile
 from rasmc_offboard.core.scenario import Scenario
 from rasmc_offboard.core.types import ControlInput, VehicleState
+from sim_bridge.compiled import kernel
 from sim_bridge.jit import without_blas_search
 from sim_bridge.perturbations import Perturbations
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
+
+_advance = kernel("paper_advance")  # compiled ahead of time, or Numba's JIT (``compiled.py``)
 
 
 def paper_params_from_profile(profile: Profile) -> PaperPlantParams:
@@ -36,90 +37,6 @@ def paper_params_from_profile(profile: Profile) -> PaperPlantParams:
     v = profile.vehicle
     return PaperPlantParams(v.mass_kg, v.inertia_kgm2, v.drag_translational_ns_m, v.drag_rotational_nms_rad,
                             v.gravity_mps2)
-
-
-@njit(cache=True)
-def _forcing(t: float, u: np.ndarray, origin: float, dist: np.ndarray, faults: np.ndarray,
-             applied: np.ndarray, accel: np.ndarray) -> None:
-    """Fill ``applied`` (U after Eq. 19 faults) and ``accel`` (the d_i) at plant time ``t``."""
-    applied[:] = u
-    accel[:] = 0.0
-    if math.isnan(origin):
-        return
-    ts = t - origin
-    for row in dist:
-        if row[0] <= ts < row[1]:
-            value = row[2] + row[3] * math.sin(row[4] * ts + row[5])
-            for i in range(6):
-                accel[i] += row[6 + i] * value
-    for row in faults:
-        if row[0] <= ts < row[1]:
-            bias = row[3] + row[4] * math.sin(row[5] * ts + row[6])
-            for i in range(4):
-                if row[7 + i] != 0.0:
-                    applied[i] = row[2] * applied[i] + bias
-
-
-@njit(cache=True)
-def _derivative(s: np.ndarray, applied: np.ndarray, accel: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
-    """Paper Eq. 20. ``p`` = m, Ixx, Iyy, Izz, kx, ky, kz, k1, k2, k3, g."""
-    m, ixx, iyy, izz = p[0], p[1], p[2], p[3]
-    cph, sph = math.cos(s[6]), math.sin(s[6])
-    cth, sth = math.cos(s[7]), math.sin(s[7])
-    cps, sps = math.cos(s[8]), math.sin(s[8])
-    a = applied[0] / m
-    out[0], out[1], out[2] = s[3], s[4], s[5]
-    out[3] = (cph * sth * cps + sph * sps) * a - p[4] / m * s[3] + accel[0]
-    out[4] = (cph * sth * sps - sph * cps) * a - p[5] / m * s[4] + accel[1]
-    out[5] = cph * cth * a - p[10] - p[6] / m * s[5] + accel[2]
-    out[6], out[7], out[8] = s[9], s[10], s[11]
-    out[9] = (iyy - izz) / ixx * s[10] * s[11] + applied[1] / ixx - p[7] / ixx * s[9] + accel[3]
-    out[10] = (izz - ixx) / iyy * s[9] * s[11] + applied[2] / iyy - p[8] / iyy * s[10] + accel[4]
-    out[11] = (ixx - iyy) / izz * s[9] * s[10] + applied[3] / izz - p[9] / izz * s[11] + accel[5]
-
-
-@njit(cache=True)
-def _advance(s: np.ndarray, first_step: int, h: float, steps: int, u: np.ndarray, p: np.ndarray, origin: float,
-             dist: np.ndarray, faults: np.ndarray, applied_out: np.ndarray, accel_out: np.ndarray,
-             lumped_max: np.ndarray) -> None:
-    """RK4 for ``steps`` steps in place on ``s``; leaves the last step's inputs and d_i in the outputs
-    and raises ``lumped_max`` to the paper's lumped d-bar per axis, checked every step (``_lumped``)."""
-    k1, k2, k3, k4 = np.empty(12), np.empty(12), np.empty(12), np.empty(12)
-    tmp = np.empty(12)
-    applied, accel = np.empty(4), np.empty(6)
-    for n in range(steps):
-        t = (first_step + n) * h
-        _forcing(t, u, origin, dist, faults, applied, accel)
-        _derivative(s, applied, accel, p, k1)
-        _forcing(t + 0.5 * h, u, origin, dist, faults, applied, accel)
-        tmp[:] = s + 0.5 * h * k1
-        _derivative(tmp, applied, accel, p, k2)
-        tmp[:] = s + 0.5 * h * k2
-        _derivative(tmp, applied, accel, p, k3)
-        _forcing(t + h, u, origin, dist, faults, applied, accel)
-        tmp[:] = s + h * k3
-        _derivative(tmp, applied, accel, p, k4)
-        s += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        _forcing(t, u, origin, dist, faults, applied_out, accel_out)
-        _lumped(s, u, applied_out, accel_out, p, lumped_max)
-
-
-@njit(cache=True)
-def _lumped(s: np.ndarray, u: np.ndarray, applied: np.ndarray, accel: np.ndarray, p: np.ndarray,
-            lumped_max: np.ndarray) -> None:
-    """The paper's lumped d-bar per axis: what acts beyond the nominal model for the commanded U."""
-    cph, sph = math.cos(s[6]), math.sin(s[6])
-    cth, sth = math.cos(s[7]), math.sin(s[7])
-    cps, sps = math.cos(s[8]), math.sin(s[8])
-    thrust = (applied[0] - u[0]) / p[0]
-    lumped = np.empty(6)
-    lumped[0] = (cph * sth * cps + sph * sps) * thrust + accel[0]
-    lumped[1] = (cph * sth * sps - sph * cps) * thrust + accel[1]
-    lumped[2] = cph * cth * thrust + accel[2]
-    for i in range(3):
-        lumped[3 + i] = (applied[1 + i] - u[1 + i]) / p[1 + i] + accel[3 + i]
-    for i in range(6):
-        lumped_max[i] = max(lumped_max[i], abs(lumped[i]))
 
 
 class PaperPlant:

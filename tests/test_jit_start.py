@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -25,7 +26,8 @@ print(scipy.linalg.norm([3.0, 4.0]))
 def test_a_plant_loads_its_kernel_without_importing_scipy_linalg(scenario: str, plant: str, profile: str) -> None:
     pytest.importorskip("scipy")  # without SciPy there is no search to skip
     done = subprocess.run([sys.executable, "-c", PROBE.format(scenario=scenario, plant=plant, profile=profile)],
-                          capture_output=True, text=True, check=True)
+                          capture_output=True, text=True, check=True,
+                          env={**os.environ, "RASMC_KERNELS": "jit"})  # the search is the JIT's (compiled.py)
     first, second = done.stdout.split("\n")[:2]
     assert first == "no linalg False"  # the search found nothing and cost nothing
     assert second == "5.0"  # and scipy.linalg imports normally afterwards

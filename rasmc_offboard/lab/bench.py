@@ -147,6 +147,8 @@ def goals_table(results: dict[str, Any]) -> str:
         value = _lookup(results, path)
         if value is not None:
             rows.append(f"| {label} (`{'.'.join(path)}`) | | {value:.3g} {unit} | |")
+    if "kernels" in results.get("machine", {}):
+        rows += ["", f"The plants' kernels: {results['machine']['kernels']} (sim_bridge/compiled.py)."]
     return "\n".join(rows)
 
 
@@ -351,6 +353,14 @@ def node_peak_rss(duration_s: float = 60.0, instance: int = DEFAULT_INSTANCE_BAS
             "outcome": summary["outcome"]["reason"], "latency_ms": summary["link"]["latency_ms"]}
 
 
+def _kernels() -> str:
+    """How the plants' kernels run here: built ahead of time by ``make`` or jitted by Numba at each start
+    (``sim_bridge/compiled.py``); the SITL figures depend on it by about 0.3-0.7 s a flight."""
+    from sim_bridge.compiled import is_ahead_of_time
+
+    return "ahead of time" if all(map(is_ahead_of_time, ("paper_advance", "f450_advance"))) else "numba jit"
+
+
 def _available_controllers() -> list[str]:
     profile = load_profile("paper")
     names = []
@@ -378,7 +388,8 @@ def run_benchmarks(quick: bool = False, skip: tuple[str, ...] = (),
     runs = 200 if quick else 1000
     details: dict[str, Any] = {}
     results: dict[str, Any] = {
-        "machine": {"python": platform.python_version(), "processor": platform.machine(), "cpus": os.cpu_count()},
+        "machine": {"python": platform.python_version(), "processor": platform.machine(), "cpus": os.cpu_count(),
+                    "kernels": _kernels()},
         "quick": quick, "skipped": list(skip), "instance_base": instance_base,
     }
 

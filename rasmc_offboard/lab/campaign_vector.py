@@ -106,7 +106,7 @@ class _Plant:
             (ixx - iyy) / izz * w1 * w2 + applied[3] / izz - p[9] / izz * w3 + accel[5]])
 
     def advance(self, u: np.ndarray, steps: int) -> None:
-        """RK4 with ``u`` (N, 4) held, as ``paper_plant._advance``."""
+        """RK4 with ``u`` (N, 4) held, as ``kernels.paper_advance``."""
         h, s, u = self.dt, self.s, np.ascontiguousarray(u.T)
         for n in range(steps):
             t = (self.steps + n) * h

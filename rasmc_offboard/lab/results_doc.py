@@ -498,7 +498,8 @@ def speed_section(b: dict[str, Any]) -> list[str]:
     machine = b["machine"]
     lines = ["## Speed", "",
              "`rasmc-offboard bench --json out/bench.json` (its own process; timings vary from run to run). "
-             f"Machine: Python {machine['python']}, {machine['processor']}, {machine['cpus']} CPUs.", "",
+             f"Machine: Python {machine['python']}, {machine['processor']}, {machine['cpus']} CPUs; the plants' "
+             f"kernels {machine.get('kernels', 'numba jit')} (`sim_bridge/compiled.py`).", "",
              "| figure | value | what |", "|---|---|---|"]
     for name, us in (b["controller_step_us"] or {}).items():
         lines.append(f"| controller_step_us.{name} | {us:.1f} us | one position + attitude step |")
