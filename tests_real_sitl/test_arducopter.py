@@ -195,3 +195,20 @@ def test_auto_circle_with_the_position_loop_fitted_to_arducopters_attitude_respo
     errors = tracking_errors(node.steps(), after_s=5.0)
     assert max(errors) < 0.15 and rms(errors) < 0.08, f"max {max(errors):.3f} m, rms {rms(errors):.3f} m"
     pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
+
+
+@pytest.mark.parametrize("controller", ["rasmc", "ftrasmc"])
+def test_auto_circle_with_body_rate_setpoints(arducopter, tmp_path: Path, controller: str) -> None:
+    """``--setpoint rates``: SET_ATTITUDE_TARGET with body rates and thrust, the attitude ignored, so the
+    node closes the attitude loop's outer part and ArduCopter's rate loop the rest (README, "Body
+    rates"). The circle must be tracked as with attitude setpoints, with nothing ringing."""
+    sitl, pilot = arducopter
+    pilot.wait("EKF using GPS", lambda: any("using GPS" in t for t in pilot.statustext), 120.0)
+    pilot.wait("local position", lambda: pilot.position is not None, 30.0)
+    node = Node(tmp_path, sitl.node_url, "ardupilot", scenario(tmp_path, f"ac_rates_{controller}", "circle", 20.0),
+                "--auto", "--setpoint", "rates", controller=controller)
+    code = node.wait(140.0)
+    assert code == 0 and node.summary["outcome"]["reason"] == "done", node.summary
+    errors = tracking_errors(node.steps(), after_s=5.0)
+    assert max(errors) < 0.15 and rms(errors) < 0.08, f"max {max(errors):.3f} m, rms {rms(errors):.3f} m"
+    pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
