@@ -48,10 +48,14 @@ def module_name() -> str:
 
 
 def _extension() -> Any | None:
-    """The built extension for the current source, or None (not built, stale, or the JIT forced)."""
+    """The built extension for the current source, or None (not built, stale, the JIT forced, or no Numba
+    installed: then importing ``kernels`` says so, as it always did)."""
     if os.environ.get(FORCE_JIT_ENV) == "jit":
         return None
-    name = module_name()
+    try:
+        name = module_name()
+    except importlib.metadata.PackageNotFoundError:
+        return None
     for suffix in importlib.machinery.EXTENSION_SUFFIXES:
         path = OUT_DIR / f"{name}{suffix}"
         if path.exists():

@@ -77,3 +77,11 @@ def test_the_environment_can_force_the_jit(monkeypatch: pytest.MonkeyPatch) -> N
     assert compiled._extension() is not None
     monkeypatch.setenv(compiled.FORCE_JIT_ENV, "jit")
     assert compiled._extension() is None
+
+
+def test_without_numba_installed_no_build_is_looked_for(monkeypatch: pytest.MonkeyPatch) -> None:
+    def missing(name: str) -> str:
+        raise compiled.importlib.metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(compiled.importlib.metadata, "version", missing)
+    assert compiled._extension() is None  # and kernel() then imports kernels.py: "No module named 'numba'"
