@@ -28,7 +28,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from rasmc_offboard.core.controllers.base import clamp, wrap_pi
+from rasmc_offboard.core.controllers.base import clamp, sqrt_controller, wrap_pi
 from rasmc_offboard.core.controllers.pid import PidAttitude
 from rasmc_offboard.core.frames import euler_to_body_rates
 from rasmc_offboard.core.types import AttitudeTarget, BodyTorques, VehicleState
@@ -37,28 +37,11 @@ PX4_RESPONSE_LAG_S = 0.07  # fitted to PX4 SIH (docs/real-sitl.md): lag 0.20 / r
 RESTART_TICKS = 2.5  # a pause longer than this many inner-loop periods restarts the shaping from the vehicle
 
 
-def sqrt_controller(error: float, p: float, accel_max: float, dt: float) -> float:
-    """ArduPilot's ``sqrt_controller``: linear near zero, constant deceleration beyond; never overshoots in ``dt``."""
-    if accel_max <= 0.0:
-        out = error * p
-    elif p <= 0.0:
-        out = math.copysign(math.sqrt(2.0 * accel_max * abs(error)), error)
-    else:
-        linear = accel_max / (p * p)
-        if abs(error) > linear:
-            out = math.copysign(math.sqrt(2.0 * accel_max * (abs(error) - linear / 2.0)), error)
-        else:
-            out = error * p
-    if dt > 0.0 and abs(out) > abs(error) / dt:
-        out = error / dt
-    return out
-
-
 @dataclass(frozen=True)
 class ArduPilotShapingParams:
-    """ArduCopter's defaults (4.7-dev, read from its SITL); ``ATC_INPUT_TC`` comes with each call."""
+    """ArduCopter's defaults (4.7-dev, read from its SITL); ``ATC_INPUT_TC`` and the acceleration limits
+    ``ATC_ACCEL_R/P/Y_MAX`` (bridge parameters) come with each call."""
 
-    accel_max_rad_s2: tuple[float, float, float] = (math.radians(1100.0), math.radians(1100.0), math.radians(270.0))
     angle_p: tuple[float, float, float] = (4.5, 4.5, 4.5)  # ATC_ANG_RLL_P, ATC_ANG_PIT_P, ATC_ANG_YAW_P
 
 
@@ -79,17 +62,39 @@ class ArduPilotShaping:
         self._rates = [st.p, st.q, st.r]
 
     def torques(self, t: float, st: VehicleState, target: AttitudeTarget, inner: PidAttitude,
-                inertia: tuple[float, float, float], input_tc_s: float) -> BodyTorques:
-        tq = inner.update_rates(t, st, *self.rates(t, st, target, input_tc_s))
+                inertia: tuple[float, float, float], input_tc_s: float,
+                accel_max: tuple[float, float, float]) -> BodyTorques:
+        tq = inner.update_rates(t, st, *self.rates(t, st, target, input_tc_s, accel_max))
         ff = self.torque_feedforward(inertia)
         return BodyTorques(tq.roll + ff[0], tq.pitch + ff[1], tq.yaw + ff[2])
 
-    def rates(self, t: float, st: VehicleState, target: AttitudeTarget,
-              input_tc_s: float) -> tuple[float, float, float]:
-        """Body rate setpoints for ``target``; the shaping restarts from the vehicle after a pause."""
+    def rate_torques(self, t: float, st: VehicleState, rates: tuple[float, float, float], inner: PidAttitude,
+                     inertia: tuple[float, float, float], accel_max: tuple[float, float, float]) -> BodyTorques:
+        """Body-rate setpoints (FLU) slewed toward at most at ``accel_max``, as ArduCopter's
+        ``input_rate_bf_roll_pitch_yaw_rads`` does (``input_shaping_ang_vel``), into the rate loop with the
+        slew's torque feed-forward. ArduCopter also integrates the slewed rates into an attitude target
+        that its angle loop holds; the bridge flies the slewed rates alone."""
+        self._restart_after_pause(t, st)
+        accel = []
+        for i in range(3):
+            step = accel_max[i] * self.dt if accel_max[i] > 0.0 else math.inf
+            change = clamp(rates[i] - self._rates[i], -step, step)
+            accel.append(change / self.dt)
+            self._rates[i] += change
+        self.accel = (accel[0], accel[1], accel[2])
+        tq = inner.update_rates(t, st, *self._rates)
+        ff = self.torque_feedforward(inertia)
+        return BodyTorques(tq.roll + ff[0], tq.pitch + ff[1], tq.yaw + ff[2])
+
+    def _restart_after_pause(self, t: float, st: VehicleState) -> None:
         if self._last_t is None or t - self._last_t > RESTART_TICKS * self.dt:
             self.reset(st)
         self._last_t = t
+
+    def rates(self, t: float, st: VehicleState, target: AttitudeTarget, input_tc_s: float,
+              accel_max: tuple[float, float, float]) -> tuple[float, float, float]:
+        """Body rate setpoints for ``target``; the shaping restarts from the vehicle after a pause."""
+        self._restart_after_pause(t, st)
         dt = self.dt
         p = self.params
         k = 1.0 / max(input_tc_s, 0.01)  # as ArduPilot: ATC_INPUT_TC 0 means 0.01 s
@@ -99,8 +104,8 @@ class ArduPilotShaping:
         accel = []
         for i in range(3):
             error = wrap_pi(commanded[i] - self._angles[i])
-            desired = sqrt_controller(error, k, p.accel_max_rad_s2[i], dt)
-            step = p.accel_max_rad_s2[i] * dt
+            desired = sqrt_controller(error, k, accel_max[i], dt)
+            step = accel_max[i] * dt if accel_max[i] > 0.0 else math.inf
             change = clamp(desired - self._rates[i], -step, step)
             accel.append(change / dt)
             self._rates[i] += change

@@ -616,6 +616,12 @@ class Autopilot:
         tq = self.inner.update(t, st, target)
         return ControlInput(target.thrust_n, tq.roll, tq.pitch, tq.yaw)
 
+    def _ardupilot_accel_max(self) -> tuple[float, float, float]:
+        """ATC_ACCEL_R/P/Y_MAX in rad/s^2 (0: not limited)."""
+        r, p, y = (math.radians(self.params[name] / 100.0)
+                   for name in ("ATC_ACCEL_R_MAX", "ATC_ACCEL_P_MAX", "ATC_ACCEL_Y_MAX"))
+        return r, p, y
+
     def _fly_shaped(self, t: float, st: VehicleState, target: AttitudeTarget) -> ControlInput:
         """A companion's attitude target through the autopilot's own response to it (``attitude_shaping``)."""
         if self.shaping is None:
@@ -624,7 +630,7 @@ class Autopilot:
             tq = self.shaping.torques(t, st, target, self.inner)
         else:
             tq = self.shaping.torques(t, st, target, self.inner, self.profile.vehicle.inertia_kgm2,
-                                      self.params["ATC_INPUT_TC"])
+                                      self.params["ATC_INPUT_TC"], self._ardupilot_accel_max())
         return ControlInput(target.thrust_n, tq.roll, tq.pitch, tq.yaw)
 
     def _fly_position(self, t: float, st: VehicleState, ref: Reference, level: bool = False) -> ControlInput:
@@ -778,7 +784,11 @@ class Autopilot:
         if sp.kind == "climb":
             return self._fly_shaped(t, st, AttitudeTarget(self._climb_thrust(st, sp), sp.roll, sp.pitch, sp.yaw))
         if sp.kind == "rates":
-            tq = self.inner.update_rates(t, st, *sp.rates)
+            if isinstance(self.shaping, ArduPilotShaping):  # ArduCopter slews rate setpoints; PX4 does not
+                tq = self.shaping.rate_torques(t, st, sp.rates, self.inner, self.profile.vehicle.inertia_kgm2,
+                                               self._ardupilot_accel_max())
+            else:
+                tq = self.inner.update_rates(t, st, *sp.rates)
             thrust = clamp(sp.thrust, 0.0, 1.0)
             if not self.personality.is_px4 and self.params["ATC_ANGLE_BOOST"]:
                 thrust = min(angle_boost(thrust, st.phi, st.theta), 1.0)

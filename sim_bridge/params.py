@@ -75,6 +75,10 @@ def _ardupilot_specs(hover_thrust: float) -> tuple[ParamSpec, ...]:
         ParamSpec("ATC_INPUT_TC", 0.15, False, 0.0, 1.0, "attitude target shaping time constant, s "
                                                         "(sim_bridge/attitude_shaping.py)"),
         ParamSpec("ATC_ANGLE_BOOST", 1, True, 0, 1, "divide a guided throttle by the cosine of the lean angle"),
+        ParamSpec("ATC_ACCEL_R_MAX", 110000.0, False, 0.0, 180000.0,
+                  "roll acceleration limit of shaped attitude targets and rate setpoints, cdeg/s^2 (0: none)"),
+        ParamSpec("ATC_ACCEL_P_MAX", 110000.0, False, 0.0, 180000.0, "the same for pitch, cdeg/s^2 (0: none)"),
+        ParamSpec("ATC_ACCEL_Y_MAX", 27000.0, False, 0.0, 72000.0, "the same for yaw, cdeg/s^2 (0: none)"),
         ParamSpec("WPNAV_SPEED_UP", 250.0, False, 10.0, 1000.0, "climb rate for thrust 1.0, cm/s"),
         ParamSpec("WPNAV_SPEED_DN", 150.0, False, 10.0, 500.0, "descent rate for thrust 0.0, cm/s"),
         ParamSpec("LAND_SPEED", 50.0, False, 30.0, 200.0, "final landing descent rate, cm/s"),

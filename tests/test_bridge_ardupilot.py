@@ -82,3 +82,27 @@ def test_ardupilot_guided_thrust_semantics(tmp_path: Path) -> None:
             c.close()
     data = json.loads(status.read_text())
     assert data["setpoints_rejected"] >= 4 * RATE_HZ
+
+
+def test_ardupilot_slews_rate_setpoints_at_its_acceleration_limits() -> None:
+    """Real ArduCopter slews each body-rate setpoint at ATC_ACCEL_R/P/Y_MAX before its rate loop
+    (``AC_AttitudeControl::input_rate_bf_roll_pitch_yaw_rads``); so does the bridge's ArduPilot."""
+    from rasmc_offboard.core.types import BodyTorques, VehicleState
+    from sim_bridge.attitude_shaping import ArduPilotShaping
+
+    given: list[tuple[float, float, float]] = []
+
+    class RateLoop:  # records the rate setpoints the shaping hands the bridge's rate loop
+        def update_rates(self, t: float, st: VehicleState, p: float, q: float, r: float) -> BodyTorques:
+            given.append((p, q, r))
+            return BodyTorques()
+
+    hz, accel = 250.0, (math.radians(1100.0), math.radians(1100.0), math.radians(270.0))  # ArduCopter's defaults
+    shaping = ArduPilotShaping(hz)
+    for i in range(100):
+        shaping.rate_torques(i / hz, VehicleState(), (3.0, -3.0, 1.0), RateLoop(), (0.03, 0.03, 0.05), accel)
+    roll, pitch, yaw = zip(*given, strict=True)
+    assert roll[0] == pytest.approx(accel[0] / hz) and pitch[0] == pytest.approx(-accel[1] / hz)
+    assert roll.index(3.0) == math.ceil(3.0 / (accel[0] / hz)) - 1  # at the limit, then held there
+    assert yaw.index(1.0) == math.ceil(1.0 / (accel[2] / hz)) - 1
+    assert shaping.accel[0] == 0.0  # the torque feed-forward ends with the slew

@@ -8,15 +8,18 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
+from rasmc_offboard.core.controllers.base import sqrt_controller
 from rasmc_offboard.core.types import AttitudeTarget, VehicleState
 from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
 from rasmc_offboard.onboard.flight_log import read_flight_log
-from rasmc_offboard.onboard.rate_command import RateCommand
+from rasmc_offboard.onboard.rate_command import RateCommand, TargetShaping
+
+ARDUCOPTER = TargetShaping(0.15, (math.radians(1100.0), math.radians(1100.0), math.radians(270.0)))  # its defaults
 
 
 def test_rate_command_puts_the_error_on_the_sliding_surface() -> None:
     """Level, no command motion: p, q, r = c e, so e' = -c e (s = e' + c e = 0)."""
-    rc = RateCommand((10.0, 8.0, 2.0), (3.84, 3.84, 3.49), 0.02)
+    rc = RateCommand((10.0, 8.0, 2.0), (3.84, 3.84, 3.49), 0.02, 0.005)
     target = AttitudeTarget(10.0, 0.05, -0.02, 0.3)
     rc.new_target(target)
     rc.new_target(target)
@@ -26,11 +29,53 @@ def test_rate_command_puts_the_error_on_the_sliding_surface() -> None:
 
 
 def test_rate_command_feeds_forward_the_commands_own_rate() -> None:
-    rc = RateCommand((10.0, 10.0, 2.0), (10.0, 10.0, 10.0), 0.02)
+    rc = RateCommand((10.0, 10.0, 2.0), (10.0, 10.0, 10.0), 0.02, 0.005)
     for k in range(200):  # roll command ramping at 0.5 rad/s, tracked exactly
         rc.new_target(AttitudeTarget(10.0, 0.01 * k, 0.0, 0.0))
     state = VehicleState(phi=1.99)
     assert rc.body_rates(state, AttitudeTarget(10.0, 1.99, 0.0, 0.0))[0] == pytest.approx(0.5, rel=1e-3)
+
+
+def test_the_square_root_controller_is_linear_near_zero_and_stops_at_its_acceleration_beyond() -> None:
+    assert sqrt_controller(0.01, 10.0, 19.2, 0.0) == pytest.approx(0.1)  # within accel / p^2 = 0.19 rad
+    assert sqrt_controller(-0.5, 10.0, 19.2, 0.0) == pytest.approx(-math.sqrt(2 * 19.2 * (0.5 - 0.096)))
+    assert sqrt_controller(0.5, 10.0, 0.0, 0.0) == pytest.approx(5.0)  # no limit: linear
+    assert sqrt_controller(0.001, 1000.0, 0.0, 0.005) == pytest.approx(0.2)  # never past the target in one step
+
+
+def _step(rc: RateCommand, roll: float, ticks: int) -> list[float]:
+    """A roll step of ``roll`` flown by a vehicle that follows each rate command exactly; the roll rates."""
+    state, out = VehicleState(), []
+    target = AttitudeTarget(10.0, roll, 0.0, 0.0)
+    for _ in range(ticks):
+        rc.new_target(target)
+        p = rc.body_rates(state, target)[0]
+        out.append(p)
+        state = VehicleState(phi=state.phi + p * rc.tick_s)
+    return out
+
+
+def test_a_shaped_target_asks_for_rates_the_autopilot_can_slew_to_and_stop_from() -> None:
+    """ArduCopter slews each rate setpoint at ATC_ACCEL_R_MAX: shaped, the command does too and stops on the
+    target; unshaped, a 0.5 rad step asks at once for the limit, 3.84 rad/s (what rang on real ArduCopter)."""
+    raw = _step(RateCommand((10.0, 10.0, 2.0), (3.84, 3.84, 3.49), 0.02, 0.005), 0.5, 400)
+    assert raw[0] == pytest.approx(3.84)
+    rc = RateCommand((10.0, 10.0, 2.0), (3.84, 3.84, 3.49), 0.02, 0.005)
+    rc.shape(ARDUCOPTER)
+    shaped = _step(rc, 0.5, 400)
+    accel = ARDUCOPTER.accel_max[0]
+    steps = [b - a for a, b in zip([0.0, *shaped], shaped, strict=False)]
+    assert max(abs(d) for d in steps) <= 1.1 * accel * 0.005  # slewed about as ArduCopter would (+ c e)
+    assert max(shaped) < 3.84 and abs(shaped[-1]) < 1e-3  # below the limit, and at rest on the target
+
+
+def test_the_shaped_target_starts_again_from_the_vehicle_when_control_begins() -> None:
+    rc = RateCommand((10.0, 10.0, 2.0), (3.84, 3.84, 3.49), 0.02, 0.005)
+    rc.shape(ARDUCOPTER)
+    _step(rc, 0.5, 100)
+    rc.restart()
+    tilted = VehicleState(phi=0.3)
+    assert rc.body_rates(tilted, AttitudeTarget(10.0, 0.3, 0.0, 0.0))[0] == pytest.approx(0.0, abs=1e-9)
 
 
 @pytest.mark.parametrize(("autopilot", "instance"), [("px4", 136), ("ardupilot", 137)])
@@ -48,3 +93,23 @@ def test_rates_fly_hover_on_both_personalities(tmp_path: Path, autopilot: str, i
     assert sent and all(m.type_mask == 128 for m in sent)  # body rates + thrust, attitude ignored
     assert max(abs(m.body_roll_rate) for m in sent) > 0.01 and all(math.isfinite(m.body_pitch_rate) for m in sent)
     assert read_flight_log(result["logs"]["flight_log"]).header["setpoint"] == "rates"
+
+
+def test_on_ardupilot_the_node_shapes_rate_targets_and_fits_the_position_loop_on_px4_neither(tmp_path: Path) -> None:
+    """ArduCopter's ATC_INPUT_TC and ATC_ACCEL_*_MAX shape the targets, and the position loop is fitted to the
+    response as with attitude setpoints; PX4 shapes nothing, and its rate setpoints fly unchanged."""
+    events = {}
+    for autopilot, instance in (("ardupilot", 16), ("px4", 17)):
+        result, code = run_sitl(SitlOptions(scenario="prototype_circle", config="f450", setpoint="rates",
+                                            controller="ftrasmc", autopilot=autopilot, instance=instance,
+                                            out_dir=tmp_path / autopilot))
+        assert code == 0, result["outcome"]
+        events[autopilot] = {e["event"]: e for e in read_flight_log(result["logs"]["flight_log"]).events}
+        events[autopilot]["tracking"] = result["phases"]["tracking"]
+    shaping = events["ardupilot"]["rate_target_shaping"]
+    assert shaping["input_tc_s"] == pytest.approx(0.15)
+    assert shaping["accel_max_rad_s2"] == pytest.approx([math.radians(1100.0), math.radians(1100.0),
+                                                         math.radians(270.0)])
+    assert "position_loop_fit" in events["ardupilot"]
+    assert "rate_target_shaping" not in events["px4"] and "position_loop_fit" not in events["px4"]
+    assert events["ardupilot"]["tracking"]["pos_err_max_m"] < 0.08

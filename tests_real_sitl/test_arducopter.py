@@ -197,14 +197,16 @@ def test_auto_circle_with_the_position_loop_fitted_to_arducopters_attitude_respo
     pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
 
 
-@pytest.mark.xfail(strict=True, reason="rate setpoints ring on real ArduCopter (2026-12-21, three sittings: the "
-                   "oscillation guard at 3.8-4.4 s, pitch 0.9-1.5 rad p-p at 0.6-0.9 Hz; docs/real-sitl-results.md)")
-@pytest.mark.parametrize("controller", ["rasmc", "ftrasmc"])
+@pytest.mark.parametrize("controller", [
+    pytest.param("rasmc", marks=pytest.mark.xfail(strict=True, reason=(
+        "the paper's RASMC: its bounds only grow (sigma_y 0 -> 1.3 in 6 s); the circle ended in the oscillation "
+        "guard at 6.3 and 10.4 s and the tracking guard at 7.8 s (issue 11; docs/real-sitl-results.md)"))),
+    "ftrasmc"])
 def test_auto_circle_with_body_rate_setpoints(arducopter, tmp_path: Path, controller: str) -> None:
     """``--setpoint rates``: SET_ATTITUDE_TARGET with body rates and thrust, the attitude ignored, so the
     node closes the attitude loop's outer part and ArduCopter's rate loop the rest (README, "Body
-    rates"). The circle must be tracked as with attitude setpoints, with nothing ringing. Expected to
-    fail until the rate command fits ArduCopter's response: strict, so a fix shows."""
+    rates"), the node shaping each target as ArduCopter would. The circle must be tracked as with
+    attitude setpoints, with nothing ringing. The paper's RASMC is expected to fail (strict, so a fix shows)."""
     sitl, pilot = arducopter
     pilot.wait("EKF using GPS", lambda: any("using GPS" in t for t in pilot.statustext), 120.0)
     pilot.wait("local position", lambda: pilot.position is not None, 30.0)

@@ -10,6 +10,7 @@ attitude response's time constant) is read, logged, and handed to the control st
 from __future__ import annotations
 
 import asyncio
+import math
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -19,8 +20,10 @@ from rasmc_offboard.onboard.autopilot_client import MAV_RESULT_ACCEPTED, Autopil
 from rasmc_offboard.onboard.fault_plan import FaultPlan, check_plan_allowed
 from rasmc_offboard.onboard.flight_log import FlightLog
 from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
+from rasmc_offboard.onboard.rate_command import TargetShaping
 
 PX4_ACTUATOR_LAST = (1, 13)  # PX4 acts on SET_ACTUATOR_CONTROL_TARGET up to v1.13 only
+ACCEL_PARAMS = ("ATC_ACCEL_R_MAX", "ATC_ACCEL_P_MAX", "ATC_ACCEL_Y_MAX")  # ArduPilot, cdeg/s^2; 0: no limit
 
 
 class NodeError(RuntimeError):
@@ -55,6 +58,9 @@ async def refuse_ignored_setpoints(client: AutopilotClient, autopilot: str, setp
 class AutopilotParams:
     angle_boost: bool  # ArduPilot ATC_ANGLE_BOOST: it divides our throttle by cos(tilt) itself
     attitude_time_constant_s: float | None  # PX4 1 / MC_ROLL_P, ArduPilot ATC_INPUT_TC
+    # ArduPilot: how it shapes attitude targets (its ATC_INPUT_TC and ATC_ACCEL_*_MAX), for the node to shape
+    # rate setpoints' targets alike (rate_command.py); None on PX4, which shapes none
+    shaping: TargetShaping | None = None
 
 
 async def read_autopilot_params(client: AutopilotClient, autopilot: str, hover: HoverThrustEstimator,
@@ -65,7 +71,8 @@ async def read_autopilot_params(client: AutopilotClient, autopilot: str, hover: 
     if autopilot == "px4":
         names = ("MPC_THR_HOVER", "MC_ROLL_P", "MC_PITCH_P", "COM_OF_LOSS_T")
     else:
-        names = ("MOT_THST_HOVER", "ATC_ANGLE_BOOST", "ATC_INPUT_TC", "GUID_OPTIONS", "GUID_TIMEOUT")
+        names = ("MOT_THST_HOVER", "ATC_ANGLE_BOOST", "ATC_INPUT_TC", "GUID_OPTIONS", "GUID_TIMEOUT",
+                 *ACCEL_PARAMS)
     values = dict(zip(names, await asyncio.gather(*(read(name) for name in names)), strict=True))
     hover_name = names[0]
     seed = values[hover_name]
@@ -74,6 +81,7 @@ async def read_autopilot_params(client: AutopilotClient, autopilot: str, hover: 
     log.event("hover_thrust_seed", None, value=hover.hover,
               source=hover_name if seed is not None and 0.05 < seed < 0.95 else "profile")
     angle_boost = False
+    shaping = None
     if autopilot == "px4":
         p = values["MC_ROLL_P"]
         attitude_tc = 1.0 / p if p else None  # PX4's attitude P loop: first order, tau = 1 / P
@@ -85,12 +93,15 @@ async def read_autopilot_params(client: AutopilotClient, autopilot: str, hover: 
         boost = values["ATC_ANGLE_BOOST"]
         angle_boost = boost is None or bool(boost)  # absent means its default: on
         attitude_tc = values["ATC_INPUT_TC"]
+        if attitude_tc is not None:
+            r, p, y = (math.radians(values[n] / 100.0) if values[n] else 0.0 for n in ACCEL_PARAMS)
+            shaping = TargetShaping(attitude_tc, (r, p, y))
     log.event("autopilot_params", None, angle_boost_compensated=angle_boost,
               attitude_time_constant_s=attitude_tc, **values)
     warning = slow_response_warning(AttitudeResponse(attitude_tc, 0.0)) if attitude_tc is not None else None
     if warning:
         log.event("warning", None, what=warning)
-    return AutopilotParams(angle_boost, attitude_tc)
+    return AutopilotParams(angle_boost, attitude_tc, shaping)
 
 
 async def check_fault_plan(client: AutopilotClient, autopilot: str, plan: FaultPlan, allowed: bool,

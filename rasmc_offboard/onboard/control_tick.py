@@ -87,7 +87,8 @@ class ControlTick:
         self.trajectory = make_trajectory(scenario.trajectory)
         attitude = profile.controllers.pid.attitude
         self.rate_command = RateCommand(profile.controllers.rasmc.attitude.c if controller == "rasmc" else
-                                        attitude.attitude_p, attitude.rate_max_rad_s, 1.0 / profile.loops.position_hz)
+                                        attitude.attitude_p, attitude.rate_max_rad_s, 1.0 / profile.loops.position_hz,
+                                        1.0 / profile.loops.attitude_hz)
         # With torque setpoints the autopilot flies the proof of life as soon as it takes OFFBOARD, and PX4
         # shows OFFBOARD in its next 1 Hz HEARTBEAT only: zero torque would leave the attitude open loop for
         # up to a second. So it is held level in the air by the profile's PX4-style attitude loop, without
@@ -156,6 +157,7 @@ class ControlTick:
                 self.predicted = None
             self.last_position_ms = None
             self.hover_at_start = self.hover.hover
+            self.rate_command.restart()
             self.log.event("control_start", 0.0, position=[state.x, state.y, state.z], origin=list(self.origin))
         return (time_boot_ms - self.t0_ms) / 1000.0
 
@@ -209,7 +211,7 @@ class ControlTick:
         the setpoint (``derate``: the fault plan's loss of effectiveness) and the step's log row."""
         tau, target = step.tau, self.target_cmd
         assert target is not None
-        if step.due and self.setpoint_kind == "attitude":
+        if step.due and self._attitude_loop_is_autopilots():
             self._identify_attitude_response(tau, state)
         if step.due and self.setpoint_kind == "rates":
             self.rate_command.new_target(target)
@@ -291,6 +293,13 @@ class ControlTick:
         if fitted is not None:
             self.fit_position_loop(tau, fitted.effective_s, "identified in flight")
 
+    def _attitude_loop_is_autopilots(self) -> bool:
+        """Attitude setpoints, or rate setpoints whose targets the node shapes as the autopilot would
+        (ArduCopter, ``rate_command.py``): the attitude then answers with the autopilot's shaping, and the
+        position loop is fitted to it as with attitude setpoints."""
+        return self.setpoint_kind == "attitude" or (self.setpoint_kind == "rates"
+                                                     and self.rate_command.shaping is not None)
+
     def fit_to_parameters(self, time_constant_s: float, autopilot: str) -> None:
         """Before the flight: the attitude time constant the parameters give, plus the delay they do not show."""
         delay = UNSEEN_ATTITUDE_DELAY_S[autopilot]
@@ -300,8 +309,9 @@ class ControlTick:
         """Fit the horizontal position loop to the autopilot's attitude response (lag plus delay), never
         faster than the profile's (``DualLoop.fit_inner_loop``). With the prediction on, it predicts over
         ``PREDICTED_SHARE`` of the response, and gains and position observers are fitted to
-        ``FITTED_SHARE`` of it. Only with attitude setpoints (the response is fitted on them)."""
-        if self.setpoint_kind != "attitude":
+        ``FITTED_SHARE`` of it. Only where the autopilot's response shapes the attitude
+        (``_attitude_loop_is_autopilots``)."""
+        if not self._attitude_loop_is_autopilots():
             return
         fitted_s, predicted_s = response_s, 0.0
         if self.predictor is not None and response_s > 0.0:

@@ -440,6 +440,10 @@ class OffboardNode:
         await refuse_ignored_setpoints(client, opts.autopilot, opts.setpoint, self.log)
         params = await read_autopilot_params(client, opts.autopilot, self.hover, self.log)
         self.control.angle_boost = params.angle_boost
+        if opts.setpoint == "rates" and params.shaping is not None:  # before the fit, which depends on it
+            self.control.rate_command.shape(params.shaping)
+            self.log.event("rate_target_shaping", None, input_tc_s=params.shaping.input_tc_s,
+                           accel_max_rad_s2=list(params.shaping.accel_max))
         if params.attitude_time_constant_s is not None:
             self.control.fit_to_parameters(params.attitude_time_constant_s, opts.autopilot)
         if opts.fault_plan is not None:

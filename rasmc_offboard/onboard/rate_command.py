@@ -13,12 +13,25 @@ disturbances. ``c`` is RASMC's attitude surface; the other controllers use the a
 that PX4's own attitude loop would (``controllers.pid.attitude.attitude_p``). Euler rates become
 body rates through the ZYX kinematics, limited to ``rate_max_rad_s``. ``att_d'`` is the position
 loop's command differentiated and low-passed (it changes only at the position rate).
+
+**On ArduCopter the target is shaped first** (``shape``), as ArduCopter shapes its own attitude
+targets (``AC_AttitudeControl::input_shaping_angle``): a square-root controller of gain
+``1 / ATC_INPUT_TC`` and acceleration limit ``ATC_ACCEL_*_MAX`` moves a shaped target toward the
+command, its rate slewed at most at that acceleration; the rate command is the shaped target's rate
+plus ``c`` times the error to it. ArduCopter slews every rate setpoint at ``ATC_ACCEL_*_MAX`` itself
+(``input_rate_bf_roll_pitch_yaw_rads``), and the unshaped law asked it for +-3.8 rad/s, flipping every
+0.4-0.6 s: the raw ``att_d'`` of a target that jumps, and ``c e`` on the 0.4-0.6 rad errors that
+followed. Real ArduCopter took its rate 0.2-0.4 s late and every circle rang into the oscillation
+guard within 4.4 s (docs/real-sitl-results.md). PX4 hands a rate setpoint to its rate loop as it is,
+and gets the law above unshaped.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
+from rasmc_offboard.core.controllers.base import clamp, sqrt_controller
 from rasmc_offboard.core.frames import euler_to_body_rates, wrap_pi
 from rasmc_offboard.core.types import AttitudeTarget, VehicleState
 
@@ -26,14 +39,34 @@ Vec3 = tuple[float, float, float]
 DERIVATIVE_CUTOFF_HZ = 10.0
 
 
+@dataclass(frozen=True)
+class TargetShaping:
+    """ArduCopter's shaping of an attitude target: ``ATC_INPUT_TC`` (s) and ``ATC_ACCEL_R/P/Y_MAX`` (rad/s^2)."""
+
+    input_tc_s: float
+    accel_max: Vec3
+
+
 class RateCommand:
-    def __init__(self, gains: Vec3, rate_max: Vec3, position_period_s: float) -> None:
+    def __init__(self, gains: Vec3, rate_max: Vec3, position_period_s: float, tick_s: float) -> None:
         self.gains = gains
         self.rate_max = rate_max
         self.period = position_period_s
+        self.tick_s = tick_s  # body_rates runs once per control tick
         self._alpha = 1.0 - math.exp(-2.0 * math.pi * DERIVATIVE_CUTOFF_HZ * position_period_s)
         self._last: Vec3 | None = None
         self._rate: Vec3 = (0.0, 0.0, 0.0)
+        self.shaping: TargetShaping | None = None
+        self._shaped: tuple[list[float], list[float]] | None = None  # Euler angles and rates of the shaped target
+
+    def shape(self, shaping: TargetShaping) -> None:
+        """Shape targets from now on, as the autopilot would (ArduCopter's parameters)."""
+        self.shaping = shaping
+        self._shaped = None
+
+    def restart(self) -> None:
+        """The shaped target starts afresh from the vehicle at the next tick (control begins)."""
+        self._shaped = None
 
     def new_target(self, target: AttitudeTarget) -> None:
         """Each position-loop command: update the filtered derivative of the attitude command."""
@@ -47,10 +80,32 @@ class RateCommand:
         self._last = now
 
     def body_rates(self, state: VehicleState, target: AttitudeTarget) -> Vec3:
-        """(p, q, r) in the body frame (FLU, rad/s): Euler-rate command ``att_d' + c e`` through ZYX kinematics."""
+        """(p, q, r) in the body frame (FLU, rad/s): Euler-rate command ``att_d' + c e`` (or, shaped, the
+        shaped target's rate ``+ c e`` to it) through ZYX kinematics."""
         kr, kp, ky = self.gains
-        dphi = self._rate[0] + kr * (target.roll - state.phi)
-        dtheta = self._rate[1] + kp * (target.pitch - state.theta)
-        dpsi = self._rate[2] + ky * wrap_pi(target.yaw - state.psi)
+        if self.shaping is None:
+            dphi = self._rate[0] + kr * (target.roll - state.phi)
+            dtheta = self._rate[1] + kp * (target.pitch - state.theta)
+            dpsi = self._rate[2] + ky * wrap_pi(target.yaw - state.psi)
+        else:
+            dphi, dtheta, dpsi = self._shaped_rates(state, target)
         rates = euler_to_body_rates(state.phi, state.theta, dphi, dtheta, dpsi)
         return tuple(max(-m, min(m, v)) for v, m in zip(rates, self.rate_max, strict=True))  # type: ignore[return-value]
+
+    def _shaped_rates(self, state: VehicleState, target: AttitudeTarget) -> Vec3:
+        shaping, dt = self.shaping, self.tick_s
+        assert shaping is not None
+        measured = (state.phi, state.theta, state.psi)
+        if self._shaped is None:
+            self._shaped = (list(measured), [0.0, 0.0, 0.0])
+        angles, rates = self._shaped
+        k = 1.0 / max(shaping.input_tc_s, 0.01)  # as ArduPilot: ATC_INPUT_TC 0 means 0.01 s
+        out = []
+        for i, commanded in enumerate((target.roll, target.pitch, target.yaw)):
+            accel = shaping.accel_max[i]
+            desired = sqrt_controller(wrap_pi(commanded - angles[i]), k, accel, dt)
+            step = accel * dt if accel > 0.0 else math.inf
+            rates[i] += clamp(desired - rates[i], -step, step)
+            angles[i] = wrap_pi(angles[i] + rates[i] * dt)
+            out.append(rates[i] + self.gains[i] * wrap_pi(angles[i] - measured[i]))
+        return out[0], out[1], out[2]
