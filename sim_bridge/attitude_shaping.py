@@ -28,9 +28,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from rasmc_offboard.core.controllers.base import clamp, sqrt_controller, wrap_pi
+from rasmc_offboard.core.controllers.base import clamp, wrap_pi
 from rasmc_offboard.core.controllers.pid import PidAttitude
 from rasmc_offboard.core.frames import euler_to_body_rates
+from rasmc_offboard.core.shaping import input_tc_gain, shape_axis, slew
 from rasmc_offboard.core.types import AttitudeTarget, BodyTorques, VehicleState
 
 PX4_RESPONSE_LAG_S = 0.07  # fitted to PX4 SIH (docs/real-sitl.md): lag 0.20 / rise 0.26 s against 0.19 / 0.30 s
@@ -77,8 +78,7 @@ class ArduPilotShaping:
         self._restart_after_pause(t, st)
         accel = []
         for i in range(3):
-            step = accel_max[i] * self.dt if accel_max[i] > 0.0 else math.inf
-            change = clamp(rates[i] - self._rates[i], -step, step)
+            change = slew(self._rates[i], rates[i], accel_max[i], self.dt)
             accel.append(change / self.dt)
             self._rates[i] += change
         self.accel = (accel[0], accel[1], accel[2])
@@ -97,19 +97,15 @@ class ArduPilotShaping:
         self._restart_after_pause(t, st)
         dt = self.dt
         p = self.params
-        k = 1.0 / max(input_tc_s, 0.01)  # as ArduPilot: ATC_INPUT_TC 0 means 0.01 s
+        k = input_tc_gain(input_tc_s)
         commanded = (target.roll, target.pitch, target.yaw)
         measured = (st.phi, st.theta, st.psi)
         euler_rates = []
         accel = []
         for i in range(3):
-            error = wrap_pi(commanded[i] - self._angles[i])
-            desired = sqrt_controller(error, k, accel_max[i], dt)
-            step = accel_max[i] * dt if accel_max[i] > 0.0 else math.inf
-            change = clamp(desired - self._rates[i], -step, step)
+            self._angles[i], self._rates[i], change = shape_axis(self._angles[i], self._rates[i], commanded[i], k,
+                                                                 accel_max[i], dt)
             accel.append(change / dt)
-            self._rates[i] += change
-            self._angles[i] = wrap_pi(self._angles[i] + self._rates[i] * dt)
             euler_rates.append(self._rates[i] + p.angle_p[i] * wrap_pi(self._angles[i] - measured[i]))
         self.accel = euler_to_body_rates(st.phi, st.theta, *accel)
         return euler_to_body_rates(st.phi, st.theta, *euler_rates)

@@ -162,8 +162,8 @@ class Bridge:
     def _next_event(self, step: int) -> int:
         """The next step at which something happens: the inner loop, a tick, a fault's release, a stream.
         With a lockstep client attached a stream wakes no step of its own: what falls due goes out at the
-        next inner-loop step or tick, at most 4 ms late in simulated time (a quarter fewer steps, each a
-        plant call and the bridge's bookkeeping; the client reads only the ticks)."""
+        next inner-loop step or tick, at most 4 ms late in simulated time (fewer steps, each a plant call
+        and the bridge's bookkeeping; the client reads only the ticks)."""
         inner = self.inner_steps
         candidates = [(step // inner + 1) * inner]
         for name, streams in self.streams.items():

@@ -1,7 +1,7 @@
 """The plants' kernels (``kernels.py``) compiled ahead of time, so that stepping a plant need not import Numba.
 
 Numba's cache keeps the jitted kernels, but a process that loads one still imports Numba and sets its
-compiler up: 0.9 s of the bridge's 1.2 s start-up, on the critical path of every ``sitl`` run, lockstep
+compiler up: 0.25-0.5 s of the bridge's start-up (README, Speed), on the critical path of every ``sitl`` run, lockstep
 test and campaign worker. ``build()`` (``python -m sim_bridge.compiled``, which ``make`` runs after
 installing) compiles the same functions with ``numba.pycc`` into a C extension in ``sim_bridge/_aot/``; the
 extension loads in milliseconds and never imports Numba.
@@ -72,7 +72,7 @@ _loaded: dict[str, Callable[..., None]] = {}
 
 def kernel(name: str) -> Callable[..., None]:
     """``paper_advance`` or ``f450_advance``: compiled ahead of time when built, else Numba's (first call
-    loads or compiles it: ``jit_warm_up`` in the plants)."""
+    loads or compiles it: the plants' ``_warm_up``)."""
     if name not in _loaded:
         extension = _extension()
         if extension is not None:
@@ -119,7 +119,7 @@ def main() -> int:
         path = build()
     except Exception as exc:  # any failure of pycc or the compiler means the same: JIT it is
         print(f"sim_bridge.compiled: not built ({type(exc).__name__}: {exc}); the plants will use Numba's JIT, "
-              "which adds about 0.9 s to each process's start", file=sys.stderr)
+              "which adds about 0.25-0.5 s to each process's start", file=sys.stderr)
         return 0
     print(f"sim_bridge.compiled: built {path.relative_to(HERE.parent)}")
     return 0

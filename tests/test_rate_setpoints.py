@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from rasmc_offboard.core.controllers.base import sqrt_controller
+from rasmc_offboard.core.shaping import sqrt_controller
 from rasmc_offboard.core.types import AttitudeTarget, VehicleState
 from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
 from rasmc_offboard.onboard.flight_log import read_flight_log

@@ -355,7 +355,7 @@ def node_peak_rss(duration_s: float = 60.0, instance: int = DEFAULT_INSTANCE_BAS
 
 def _kernels() -> str:
     """How the plants' kernels run here: built ahead of time by ``make`` or jitted by Numba at each start
-    (``sim_bridge/compiled.py``); the SITL figures depend on it by about 0.3-0.7 s a flight."""
+    (``sim_bridge/compiled.py``); the SITL figures depend on it by about 0.25-0.5 s a flight."""
     from sim_bridge.compiled import is_ahead_of_time
 
     return "ahead of time" if all(map(is_ahead_of_time, ("paper_advance", "f450_advance"))) else "numba jit"

@@ -15,7 +15,7 @@ body rates through the ZYX kinematics, limited to ``rate_max_rad_s``. ``att_d'``
 loop's command differentiated and low-passed (it changes only at the position rate).
 
 **On ArduCopter the target is shaped first** (``shape``), as ArduCopter shapes its own attitude
-targets (``AC_AttitudeControl::input_shaping_angle``): a square-root controller of gain
+targets (``AC_AttitudeControl::input_shaping_angle``, ``core/shaping.py``): a square-root controller of gain
 ``1 / ATC_INPUT_TC`` and acceleration limit ``ATC_ACCEL_*_MAX`` moves a shaped target toward the
 command, its rate slewed at most at that acceleration; the rate command is the shaped target's rate
 plus ``c`` times the error to it. ArduCopter slews every rate setpoint at ``ATC_ACCEL_*_MAX`` itself
@@ -31,8 +31,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from rasmc_offboard.core.controllers.base import clamp, sqrt_controller
 from rasmc_offboard.core.frames import euler_to_body_rates, wrap_pi
+from rasmc_offboard.core.shaping import input_tc_gain, shape_axis
 from rasmc_offboard.core.types import AttitudeTarget, VehicleState
 
 Vec3 = tuple[float, float, float]
@@ -99,13 +99,9 @@ class RateCommand:
         if self._shaped is None:
             self._shaped = (list(measured), [0.0, 0.0, 0.0])
         angles, rates = self._shaped
-        k = 1.0 / max(shaping.input_tc_s, 0.01)  # as ArduPilot: ATC_INPUT_TC 0 means 0.01 s
+        k = input_tc_gain(shaping.input_tc_s)
         out = []
         for i, commanded in enumerate((target.roll, target.pitch, target.yaw)):
-            accel = shaping.accel_max[i]
-            desired = sqrt_controller(wrap_pi(commanded - angles[i]), k, accel, dt)
-            step = accel * dt if accel > 0.0 else math.inf
-            rates[i] += clamp(desired - rates[i], -step, step)
-            angles[i] = wrap_pi(angles[i] + rates[i] * dt)
+            angles[i], rates[i], _ = shape_axis(angles[i], rates[i], commanded, k, shaping.accel_max[i], dt)
             out.append(rates[i] + self.gains[i] * wrap_pi(angles[i] - measured[i]))
         return out[0], out[1], out[2]

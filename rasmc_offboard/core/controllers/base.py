@@ -143,25 +143,6 @@ def clamp(value: float, low: float, high: float) -> float:
     return low if value < low else high if value > high else value
 
 
-def sqrt_controller(error: float, p: float, accel_max: float, dt: float) -> float:
-    """ArduPilot's ``sqrt_controller``: ``p * error`` near zero; beyond ``accel_max / p^2`` the speed from
-    which a constant deceleration ``accel_max`` still stops on the target (continuous in value and slope);
-    ``accel_max <= 0``: linear. Never more than closes the error in ``dt``."""
-    if accel_max <= 0.0:
-        out = error * p
-    elif p <= 0.0:
-        out = math.copysign(math.sqrt(2.0 * accel_max * abs(error)), error)
-    else:
-        linear = accel_max / (p * p)
-        if abs(error) > linear:
-            out = math.copysign(math.sqrt(2.0 * accel_max * (abs(error) - linear / 2.0)), error)
-        else:
-            out = error * p
-    if dt > 0.0 and abs(out) > abs(error) / dt:
-        out = error / dt
-    return out
-
-
 @dataclass(frozen=True)
 class ThrustLimits:
     mass_kg: float

@@ -1,0 +1,41 @@
+"""A flight log's tracking from a scenario time on: position error max / RMS, and the attitude error's swing.
+
+    python scripts/tracking_summary.py [--after 5] LOG.jsonl [LOG.jsonl ...]
+
+Per log, over its control steps from ``--after`` seconds of scenario time (the braking to rest after the
+trajectory left out): the position error |state - reference| max and RMS (m), and the peak to peak of the
+measured roll and pitch minus their commands (deg), the figure the issue's "no attitude oscillation above
+5 deg peak to peak" is read against. docs/real-sitl-results.md quotes it for real-SITL flights.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from rasmc_offboard.onboard.flight_log import read_flight_log
+
+
+def summary(path: str, after_s: float) -> str:
+    steps = [s for s in read_flight_log(path).steps if not s.get("stopping") and s["t"] >= after_s]
+    if not steps:
+        return f"{path}: no control steps from {after_s:g} s"
+    errors = [math.dist(s["state"][:3], s["ref"][:3]) for s in steps]
+    rms = math.sqrt(sum(e * e for e in errors) / len(errors))
+    swing = [math.degrees(max(v) - min(v)) for v in ([s["state"][6] - s["cmd"][0] for s in steps],
+                                                      [s["state"][7] - s["cmd"][1] for s in steps])]
+    return (f"{path}: from {after_s:g} s, position error max {max(errors):.3f} m, RMS {rms:.3f} m; attitude error "
+            f"peak to peak roll {swing[0]:.1f} deg, pitch {swing[1]:.1f} deg")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("logs", nargs="+")
+    parser.add_argument("--after", type=float, default=5.0, help="scenario time to start from, s (default 5)")
+    args = parser.parse_args()
+    for path in args.logs:
+        print(summary(path, args.after))
+
+
+if __name__ == "__main__":
+    main()
