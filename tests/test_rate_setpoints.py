@@ -36,6 +36,16 @@ def test_rate_command_feeds_forward_the_commands_own_rate() -> None:
     assert rc.body_rates(state, AttitudeTarget(10.0, 1.99, 0.0, 0.0))[0] == pytest.approx(0.5, rel=1e-3)
 
 
+def test_without_feed_forward_the_rate_command_is_px4s_attitude_p_loop() -> None:
+    """PX4's own attitude loop on an offboard target: rate = MC_*_P x error, nothing fed forward."""
+    rc = RateCommand((4.0, 4.0, 2.8), (10.0, 10.0, 10.0), 0.02, 0.005)
+    rc.feed_forward = False  # as ControlTick sets it for every controller but the paper's RASMC
+    for k in range(200):
+        rc.new_target(AttitudeTarget(10.0, 0.01 * k, 0.0, 0.0))
+    assert rc.body_rates(VehicleState(phi=1.89), AttitudeTarget(10.0, 1.99, 0.0, 0.0))[0] == pytest.approx(0.4)
+    assert rc.time_constant_s == pytest.approx(0.25)
+
+
 def test_the_square_root_controller_is_linear_near_zero_and_stops_at_its_acceleration_beyond() -> None:
     assert sqrt_controller(0.01, 10.0, 19.2, 0.0) == pytest.approx(0.1)  # within accel / p^2 = 0.19 rad
     assert sqrt_controller(-0.5, 10.0, 19.2, 0.0) == pytest.approx(-math.sqrt(2 * 19.2 * (0.5 - 0.096)))
@@ -95,21 +105,32 @@ def test_rates_fly_hover_on_both_personalities(tmp_path: Path, autopilot: str, i
     assert read_flight_log(result["logs"]["flight_log"]).header["setpoint"] == "rates"
 
 
-def test_on_ardupilot_the_node_shapes_rate_targets_and_fits_the_position_loop_on_px4_neither(tmp_path: Path) -> None:
-    """ArduCopter's ATC_INPUT_TC and ATC_ACCEL_*_MAX shape the targets, and the position loop is fitted to the
-    response as with attitude setpoints; PX4 shapes nothing, and its rate setpoints fly unchanged."""
-    events = {}
+def test_the_position_loop_is_fitted_on_both_and_px4s_rate_command_is_its_attitude_p_loop(tmp_path: Path) -> None:
+    """ArduCopter's ATC_INPUT_TC and ATC_ACCEL_*_MAX shape the targets; on PX4 the rate command is P times the
+    error, as PX4's own attitude loop, nothing fed forward. On both the position loop is fitted to the response,
+    before the flight and again from the response identified in flight. On real PX4 SIH the unfitted loop rang at
+    0.5 Hz into the oscillation guard (LQR and FT-RASMC), and so did the fitted one with the feed-forward
+    (docs/real-sitl-results.md). Identified in flight: the bridge 0.14 s, real SIH 0.16 s."""
+    fits, tracking = {}, {}
     for autopilot, instance in (("ardupilot", 16), ("px4", 17)):
         result, code = run_sitl(SitlOptions(scenario="prototype_circle", config="f450", setpoint="rates",
                                             controller="ftrasmc", autopilot=autopilot, instance=instance,
                                             out_dir=tmp_path / autopilot))
         assert code == 0, result["outcome"]
-        events[autopilot] = {e["event"]: e for e in read_flight_log(result["logs"]["flight_log"]).events}
-        events[autopilot]["tracking"] = result["phases"]["tracking"]
-    shaping = events["ardupilot"]["rate_target_shaping"]
-    assert shaping["input_tc_s"] == pytest.approx(0.15)
-    assert shaping["accel_max_rad_s2"] == pytest.approx([math.radians(1100.0), math.radians(1100.0),
-                                                         math.radians(270.0)])
-    assert "position_loop_fit" in events["ardupilot"]
-    assert "rate_target_shaping" not in events["px4"] and "position_loop_fit" not in events["px4"]
-    assert events["ardupilot"]["tracking"]["pos_err_max_m"] < 0.08
+        log = read_flight_log(result["logs"]["flight_log"])
+        fits[autopilot] = [e for e in log.events if e["event"] == "position_loop_fit"]
+        tracking[autopilot] = result["phases"]["tracking"]["pos_err_max_m"]
+        shaping = [e for e in log.events if e["event"] == "rate_target_shaping"]
+        if autopilot == "ardupilot":
+            assert shaping[0]["input_tc_s"] == pytest.approx(0.15)
+            assert shaping[0]["accel_max_rad_s2"] == pytest.approx([math.radians(1100.0), math.radians(1100.0),
+                                                                    math.radians(270.0)])
+        else:
+            assert not shaping
+    assert len(fits["ardupilot"]) == 2
+    before, in_flight = fits["px4"]
+    assert before["response_s"] == pytest.approx(1.0 / 6.5 + 0.10)  # the rate command's 1 / P + PX4's delay
+    assert before["scale"] < 0.6
+    assert in_flight["source"] == "identified in flight" and 0.1 < in_flight["response_s"] < 0.2
+    assert in_flight["scale"] > before["scale"]
+    assert tracking["ardupilot"] < 0.08 and tracking["px4"] < 0.1

@@ -22,10 +22,11 @@ HOLDING = {"LOITER", "BRAKE", "POSHOLD", "GUIDED"}  # modes in which ArduCopter 
 
 
 def take_off_and_start_node(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str = "hover",
-                            duration_s: float = 15.0, url: str | None = None, controller: str = "rasmc") -> Node:
+                            duration_s: float = 15.0, url: str | None = None, controller: str = "rasmc",
+                            setpoint: str = "attitude") -> Node:
     pilot.take_off(START_HEIGHT_M)
     return Node(tmp_path, url or sitl.node_url, "ardupilot", scenario(tmp_path, f"ac_{kind}", kind, duration_s),
-                controller=controller)
+                "--setpoint", setpoint, controller=controller)
 
 
 def assert_still(pilot: Pilot, seconds: float, why: str) -> None:
@@ -147,9 +148,11 @@ def test_auto_flies_at_the_scenario_height(arducopter, tmp_path: Path, kind: str
     assert max(errors) < 0.15 and rms(errors) < 0.08, f"{kind}: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
 
 
-def fly_field_circle(sitl: Sitl, pilot: Pilot, tmp_path: Path, controller: str = "rasmc") -> list[float]:
+def fly_field_circle(sitl: Sitl, pilot: Pilot, tmp_path: Path, controller: str = "rasmc",
+                     setpoint: str = "attitude") -> list[float]:
     """Field mode: the pilot takes off and selects GUIDED_NOGPS at once; the node flies a 20 s circle."""
-    node = take_off_and_start_node(sitl, pilot, tmp_path, kind="circle", duration_s=20.0, controller=controller)
+    node = take_off_and_start_node(sitl, pilot, tmp_path, kind="circle", duration_s=20.0, controller=controller,
+                                   setpoint=setpoint)
     try:
         time.sleep(3.0)
         pilot.set_mode("GUIDED_NOGPS")
@@ -164,18 +167,20 @@ def fly_field_circle(sitl: Sitl, pilot: Pilot, tmp_path: Path, controller: str =
 
 @pytest.mark.parametrize("sitl_params", [{"SIM_WIND_SPD": 5.0, "SIM_WIND_DIR": 180.0, "SIM_WIND_T": 1}],
                          ids=["wind_5mps"])
-@pytest.mark.parametrize("controller", ["rasmc", "ftrasmc"])
-def test_circle_in_wind(arducopter, tmp_path: Path, controller: str) -> None:
+@pytest.mark.parametrize(("controller", "setpoint"), [("rasmc", "attitude"), ("ftrasmc", "attitude"),
+                                                    ("ftrasmc", "rates")])
+def test_circle_in_wind(arducopter, tmp_path: Path, controller: str, setpoint: str) -> None:
     sitl, pilot = arducopter
-    errors = fly_field_circle(sitl, pilot, tmp_path, controller)
+    errors = fly_field_circle(sitl, pilot, tmp_path, controller, setpoint)
     assert max(errors) < 0.3, f"wind 5 m/s: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
 
 
 @pytest.mark.parametrize("sitl_params", [{"SIM_ENGINE_FAIL": 1, "SIM_ENGINE_MUL": 0.85}], ids=["motor1_0.85"])
-@pytest.mark.parametrize("controller", ["rasmc", "ftrasmc"])
-def test_circle_with_a_weak_motor(arducopter, tmp_path: Path, controller: str) -> None:
+@pytest.mark.parametrize(("controller", "setpoint"), [("rasmc", "attitude"), ("ftrasmc", "attitude"),
+                                                    ("ftrasmc", "rates")])
+def test_circle_with_a_weak_motor(arducopter, tmp_path: Path, controller: str, setpoint: str) -> None:
     sitl, pilot = arducopter
-    errors = fly_field_circle(sitl, pilot, tmp_path, controller)
+    errors = fly_field_circle(sitl, pilot, tmp_path, controller, setpoint)
     assert max(errors) < 0.3, f"motor 1 at 0.85: max {max(errors):.3f} m, rms {rms(errors):.3f} m"
 
 

@@ -211,6 +211,33 @@ def test_auto_circle_with_the_position_loop_fitted_to_px4s_attitude_response(px4
         node.stop()
 
 
+@pytest.mark.parametrize("controller", [
+    pytest.param("rasmc", marks=pytest.mark.xfail(strict=True, reason=(
+        "the paper's RASMC: its bounds only grow, and on PX4 it rang with attitude setpoints and with rate "
+        "setpoints (issue 11; docs/real-sitl-results.md)"))),
+    "lqr", "ftrasmc"])
+def test_auto_circle_with_body_rate_setpoints(px4, tmp_path: Path, controller: str) -> None:
+    """``--setpoint rates`` on PX4: the node's attitude P loop at PX4's own ``MC_*_P`` and PX4's rate loop
+    inside the position loop, which is fitted to that response as with attitude setpoints. The circle must
+    be flown to the end within the same bounds as with attitude setpoints, with nothing ringing."""
+    sitl, pilot = px4
+    pilot.wait("local position", lambda: pilot.position is not None, 60.0)
+    time.sleep(10.0)  # ready to arm about 15 s after boot
+    duration = 20.0
+    node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, f"px4_rates_{controller}", "circle", duration),
+                "--auto", "--setpoint", "rates", controller=controller)
+    try:
+        code = node.wait(duration + 120.0)
+        summary = node.summary
+        assert code == 0 and summary["outcome"]["reason"] == "done", summary
+        errors = tracking_errors(node.steps(), after_s=5.0)
+        assert max(errors) < CIRCLE_MAX_M and rms(errors) < CIRCLE_RMS_M, \
+            f"max {max(errors):.3f} m, rms {rms(errors):.3f} m"
+        pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
+    finally:
+        node.stop()
+
+
 # --- the same node through MAVSDK (--backend mavsdk) ----------------------------------------------------
 
 def test_mavsdk_backend_field_mode_and_pilot_override(px4, tmp_path: Path) -> None:

@@ -86,9 +86,14 @@ class ControlTick:
         self.ctrl = make_controller(controller, profile, "own" if setpoint == "actuator" else "autopilot")
         self.trajectory = make_trajectory(scenario.trajectory)
         attitude = profile.controllers.pid.attitude
-        self.rate_command = RateCommand(profile.controllers.rasmc.attitude.c if controller == "rasmc" else
+        surface_rates = controller == "rasmc"  # the paper's attitude surface gives its rate command
+        self.rate_command = RateCommand(profile.controllers.rasmc.attitude.c if surface_rates else
                                         attitude.attitude_p, attitude.rate_max_rad_s, 1.0 / profile.loops.position_hz,
                                         1.0 / profile.loops.attitude_hz)
+        # Unshaped (PX4), the others' rate command is PX4's own attitude loop, P times the error: with the
+        # command's rate fed forward as well, real PX4 SIH answered too fast for the response fit to describe
+        # (fit RMS 0.03-0.05 rad), the fit restored full gains and the circle rang (docs/real-sitl-results.md).
+        self.rate_command.feed_forward = surface_rates
         # With torque setpoints the autopilot flies the proof of life as soon as it takes OFFBOARD, and PX4
         # shows OFFBOARD in its next 1 Hz HEARTBEAT only: zero torque would leave the attitude open loop for
         # up to a second. So it is held level in the air by the profile's PX4-style attitude loop, without
@@ -211,7 +216,7 @@ class ControlTick:
         the setpoint (``derate``: the fault plan's loss of effectiveness) and the step's log row."""
         tau, target = step.tau, self.target_cmd
         assert target is not None
-        if step.due and self._attitude_loop_is_autopilots():
+        if step.due and self._position_loop_sees_a_lagging_attitude():
             self._identify_attitude_response(tau, state)
         if step.due and self.setpoint_kind == "rates":
             self.rate_command.new_target(target)
@@ -293,25 +298,30 @@ class ControlTick:
         if fitted is not None:
             self.fit_position_loop(tau, fitted.effective_s, "identified in flight")
 
-    def _attitude_loop_is_autopilots(self) -> bool:
-        """Attitude setpoints, or rate setpoints whose targets the node shapes as the autopilot would
-        (ArduCopter, ``rate_command.py``): the attitude then answers with the autopilot's shaping, and the
-        position loop is fitted to it as with attitude setpoints."""
-        return self.setpoint_kind == "attitude" or (self.setpoint_kind == "rates"
-                                                     and self.rate_command.shaping is not None)
+    def _position_loop_sees_a_lagging_attitude(self) -> bool:
+        """Attitude or rate setpoints: an attitude loop outside the controller (the autopilot's, or with rate
+        setpoints the node's rate command over the autopilot's rate loop) answers the position loop's tilt
+        command late, so the position loop is fitted to that response. With rate setpoints on real PX4 SIH
+        the unfitted loop rang at 0.5 Hz into the oscillation guard (docs/real-sitl-results.md)."""
+        return self.setpoint_kind in ("attitude", "rates")
 
-    def fit_to_parameters(self, time_constant_s: float, autopilot: str) -> None:
-        """Before the flight: the attitude time constant the parameters give, plus the delay they do not show."""
+    def fit_to_parameters(self, time_constant_s: float | None, autopilot: str) -> None:
+        """Before the flight: the attitude time constant the parameters give (with unshaped rate setpoints,
+        the node's own rate command's), plus the delay they do not show."""
+        source = "autopilot parameters"
+        if self.setpoint_kind == "rates" and self.rate_command.shaping is None:
+            time_constant_s, source = self.rate_command.time_constant_s, "the rate command's attitude gain"
+        if time_constant_s is None:
+            return
         delay = UNSEEN_ATTITUDE_DELAY_S[autopilot]
-        self.fit_position_loop(None, time_constant_s + delay, f"autopilot parameters + {delay:.2f} s delay")
+        self.fit_position_loop(None, time_constant_s + delay, f"{source} + {delay:.2f} s delay")
 
     def fit_position_loop(self, tau: float | None, response_s: float, source: str) -> None:
         """Fit the horizontal position loop to the autopilot's attitude response (lag plus delay), never
         faster than the profile's (``DualLoop.fit_inner_loop``). With the prediction on, it predicts over
         ``PREDICTED_SHARE`` of the response, and gains and position observers are fitted to
-        ``FITTED_SHARE`` of it. Only where the autopilot's response shapes the attitude
-        (``_attitude_loop_is_autopilots``)."""
-        if not self._attitude_loop_is_autopilots():
+        ``FITTED_SHARE`` of it. Only where the attitude answers late (``_position_loop_sees_a_lagging_attitude``)."""
+        if not self._position_loop_sees_a_lagging_attitude():
             return
         fitted_s, predicted_s = response_s, 0.0
         if self.predictor is not None and response_s > 0.0:

@@ -10,7 +10,8 @@ instead command the attitude rate at which ``s = 0`` holds: ``att' = att_d' + c 
 ``e' = -c e`` and the error decays at the surface's own rate. The adaptive drag and bound terms
 of the torque law act on torques and have no place here: the rate loop rejects torque
 disturbances. ``c`` is RASMC's attitude surface; the other controllers use the attitude P gain
-that PX4's own attitude loop would (``controllers.pid.attitude.attitude_p``). Euler rates become
+that PX4's own attitude loop would (``controllers.pid.attitude.attitude_p``) and, unshaped, no
+``att_d'``: PX4's attitude loop is ``P e`` alone (``feed_forward``). Euler rates become
 body rates through the ZYX kinematics, limited to ``rate_max_rad_s``. ``att_d'`` is the position
 loop's command differentiated and low-passed (it changes only at the position rate).
 
@@ -23,7 +24,10 @@ plus ``c`` times the error to it. ArduCopter slews every rate setpoint at ``ATC_
 0.4-0.6 s: the raw ``att_d'`` of a target that jumps, and ``c e`` on the 0.4-0.6 rad errors that
 followed. Real ArduCopter took its rate 0.2-0.4 s late and every circle rang into the oscillation
 guard within 4.4 s (docs/real-sitl-results.md). PX4 hands a rate setpoint to its rate loop as it is,
-and gets the law above unshaped.
+and gets the law above unshaped. On real PX4 SIH the feed-forward made the attitude answer faster than
+a lag behind a delay describes (fit RMS 0.03-0.05 rad against 0.004-0.016 without it); the position
+loop, fitted to that, rang into the oscillation guard. Without it the response is PX4's own attitude
+loop's (0.04-0.16 s lag + 0.10-0.12 s delay) and the fitted loop flies (``control_tick.py``).
 """
 
 from __future__ import annotations
@@ -57,12 +61,19 @@ class RateCommand:
         self._last: Vec3 | None = None
         self._rate: Vec3 = (0.0, 0.0, 0.0)
         self.shaping: TargetShaping | None = None
+        self.feed_forward = True  # att_d' in the unshaped law; off: PX4's own attitude P loop (``P e`` only)
         self._shaped: tuple[list[float], list[float]] | None = None  # Euler angles and rates of the shaped target
 
     def shape(self, shaping: TargetShaping) -> None:
         """Shape targets from now on, as the autopilot would (ArduCopter's parameters)."""
         self.shaping = shaping
         self._shaped = None
+
+    @property
+    def time_constant_s(self) -> float:
+        """The attitude's time constant under the unshaped law, ``1 / c`` on the slower of roll and pitch
+        (with a rate loop that tracks its command; the autopilot's delay comes on top)."""
+        return 1.0 / min(self.gains[0], self.gains[1])
 
     def restart(self) -> None:
         """The shaped target starts afresh from the vehicle at the next tick (control begins)."""
@@ -84,9 +95,10 @@ class RateCommand:
         shaped target's rate ``+ c e`` to it) through ZYX kinematics."""
         kr, kp, ky = self.gains
         if self.shaping is None:
-            dphi = self._rate[0] + kr * (target.roll - state.phi)
-            dtheta = self._rate[1] + kp * (target.pitch - state.theta)
-            dpsi = self._rate[2] + ky * wrap_pi(target.yaw - state.psi)
+            ff = self._rate if self.feed_forward else (0.0, 0.0, 0.0)
+            dphi = ff[0] + kr * (target.roll - state.phi)
+            dtheta = ff[1] + kp * (target.pitch - state.theta)
+            dpsi = ff[2] + ky * wrap_pi(target.yaw - state.psi)
         else:
             dphi, dtheta, dpsi = self._shaped_rates(state, target)
         rates = euler_to_body_rates(state.phi, state.theta, dphi, dtheta, dpsi)
