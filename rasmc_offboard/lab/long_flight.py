@@ -3,7 +3,8 @@
 ``python -m rasmc_offboard.lab.long_flight [--minutes 10] [--controllers ...] [--sitl] [--out DIR]``
 flies ``prototype_circle`` (F450, circle r = 1 m at 1 m/s, 3 m/s wind plus 0.6 m/s turbulence, sensor
 noise) for ``minutes`` minutes, offline with every controller and, with ``--sitl``, FT-RASMC over the
-bridge in lockstep with attitude setpoints, and writes ``long-flight.md`` (and a figure) to ``--out``.
+bridge in lockstep with attitude and with rate setpoints, and writes ``long-flight.md`` (and a figure) to
+``--out``.
 
 Per minute (the first from 5 s, after the take-over transient): position and attitude error, max and
 RMS. Two verdicts, each with its rule stated in the table:
@@ -103,8 +104,8 @@ def fly_offline(exp: Experiment, controller: str) -> dict[str, Any]:
     return summarise(controller, "offline", result.record, exp.scenario, result.wall_s)
 
 
-def fly_sitl(scenario: Scenario, controller: str, instance: int) -> dict[str, Any]:
-    """The same flight over MAVLink: bridge in lockstep, the node with attitude setpoints."""
+def fly_sitl(scenario: Scenario, controller: str, instance: int, setpoint: str) -> dict[str, Any]:
+    """The same flight over MAVLink: bridge in lockstep, the node with ``setpoint`` setpoints."""
     from rasmc_offboard.lab.report import build_report
     from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
 
@@ -112,9 +113,9 @@ def fly_sitl(scenario: Scenario, controller: str, instance: int) -> dict[str, An
         path = Path(tmp) / f"{scenario.name}.yaml"
         path.write_text(yaml.safe_dump(scenario_dict(scenario), sort_keys=False))
         result, code = run_sitl(SitlOptions(scenario=str(path), controller=controller, plant="f450", config="f450",
-                                            instance=instance, setpoint="attitude", out_dir=Path(tmp)))
+                                            instance=instance, setpoint=setpoint, out_dir=Path(tmp)))
         _, record, _ = build_report(result["logs"]["flight_log"])
-    summary = summarise(controller, "sitl, attitude setpoints", record, scenario, result["wall_s"])
+    summary = summarise(controller, f"sitl, {setpoint} setpoints", record, scenario, result["wall_s"])
     summary["outcome"] = result["outcome"]["reason"]
     summary["exit"] = code
     return summary
@@ -192,7 +193,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog=COMMAND, description=__doc__.splitlines()[0])
     p.add_argument("--minutes", type=int, default=10)
     p.add_argument("--controllers", nargs="+", choices=CONTROLLERS, default=list(CONTROLLERS))
-    p.add_argument("--sitl", action="store_true", help="also fly FT-RASMC over the bridge (lockstep, attitude)")
+    p.add_argument("--sitl", action="store_true",
+                   help="also fly FT-RASMC over the bridge (lockstep, attitude and rates)")
     p.add_argument("--instance", type=int, default=88, help="SITL instance for --sitl")
     p.add_argument("--out", default="docs", help="long-flight.md and long-flight.png go here")
     args = p.parse_args(argv)
@@ -206,9 +208,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for controller in args.controllers:
         print(f"long flight: {controller} offline ...", file=sys.stderr, flush=True)
         runs.append(fly_offline(exp, controller))
-    if args.sitl:
-        print("long flight: ftrasmc over the bridge ...", file=sys.stderr, flush=True)
-        runs.append(fly_sitl(scenario, "ftrasmc", args.instance))
+    for setpoint in ("attitude", "rates") if args.sitl else ():
+        print(f"long flight: ftrasmc over the bridge, {setpoint} setpoints ...", file=sys.stderr, flush=True)
+        runs.append(fly_sitl(scenario, "ftrasmc", args.instance, setpoint))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     figure(runs, out / "long-flight.png", command)
