@@ -16,7 +16,9 @@ the path from the target to it:
 - PX4 (``AttitudeControl``): an offboard target is not shaped; the rate setpoint is ``MC_*_P``
   times the attitude error. Real PX4 SIH still answers about 50 ms later and 50 % slower than the
   bridge's loop alone, from the rate loop and motor dynamics of its airframe; a first-order lag
-  of ``PX4_RESPONSE_LAG_S`` on the target stands for them. It is a calibration, not a PX4 algorithm.
+  of ``PX4_RESPONSE_LAG_S`` on the target stands for them. A companion's rate setpoint reaches
+  SIH's rate loop later than the bridge's too: ``PX4_RATE_DELAY_S`` of pure delay on it. Both are
+  calibrations, not PX4 algorithms.
 
 ``step_response`` and ``segment_steps`` measure a step the same way on a real trace and on the bridge.
 """
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -35,6 +38,11 @@ from rasmc_offboard.core.shaping import input_tc_gain, shape_axis, slew
 from rasmc_offboard.core.types import AttitudeTarget, BodyTorques, VehicleState
 
 PX4_RESPONSE_LAG_S = 0.07  # fitted to PX4 SIH (docs/real-sitl.md): lag 0.20 / rise 0.26 s against 0.19 / 0.30 s
+# With the node's rate command (P 6.5 on the error, no feed-forward) the response the node identifies in flight
+# on real PX4 SIH is a 0.04 s lag behind a 0.12 s delay; on the bridge without this delay 0.08-0.10 + 0.04-0.06 s,
+# with it 0.04 + 0.12 s. The node's earlier law (the target's rate fed forward, no fit) rang into the oscillation
+# guard on SIH and, with it, on the bridge; without it, the bridge flew it (docs/real-sitl-results.md).
+PX4_RATE_DELAY_S = 0.04
 RESTART_TICKS = 2.5  # a pause longer than this many inner-loop periods restarts the shaping from the vehicle
 
 
@@ -121,13 +129,29 @@ class ArduPilotShaping:
 
 
 class Px4Response:
-    """PX4: the target, lagged by ``PX4_RESPONSE_LAG_S`` (roll and pitch), into PX4's attitude P and rate loop."""
+    """PX4: the target, lagged by ``PX4_RESPONSE_LAG_S`` (roll and pitch), into PX4's attitude P and rate loop;
+    a rate setpoint, delayed by ``PX4_RATE_DELAY_S``, into the rate loop."""
 
-    def __init__(self, rate_hz: float, lag_s: float = PX4_RESPONSE_LAG_S) -> None:
+    def __init__(self, rate_hz: float, lag_s: float = PX4_RESPONSE_LAG_S,
+                 rate_delay_s: float = PX4_RATE_DELAY_S) -> None:
         self.dt = 1.0 / rate_hz
         self.alpha = 1.0 - math.exp(-self.dt / lag_s)
         self._roll = self._pitch = 0.0
         self._last_t: float | None = None
+        self.rate_delay_s = rate_delay_s
+        self._rates: deque[tuple[float, tuple[float, float, float]]] = deque()  # (time, rates) not yet due
+        self._rates_t: float | None = None
+
+    def delayed_rates(self, t: float, rates: tuple[float, float, float]) -> tuple[float, float, float]:
+        """The rate setpoint of ``rate_delay_s`` ago (the oldest one, until that long has passed). After a
+        pause of more than ``RESTART_TICKS`` periods (the vehicle out of the companion's hands) it starts afresh."""
+        if self._rates_t is None or t - self._rates_t > RESTART_TICKS * self.dt:
+            self._rates.clear()
+        self._rates_t = t
+        self._rates.append((t, rates))
+        while len(self._rates) > 1 and self._rates[1][0] <= t - self.rate_delay_s + 1e-9:
+            self._rates.popleft()
+        return self._rates[0][1]
 
     def torques(self, t: float, st: VehicleState, target: AttitudeTarget, inner: PidAttitude) -> BodyTorques:
         if self._last_t is None or t - self._last_t > RESTART_TICKS * self.dt:

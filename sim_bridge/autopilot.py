@@ -787,6 +787,8 @@ class Autopilot:
             if isinstance(self.shaping, ArduPilotShaping):  # ArduCopter slews rate setpoints; PX4 does not
                 tq = self.shaping.rate_torques(t, st, sp.rates, self.inner, self.profile.vehicle.inertia_kgm2,
                                                self._ardupilot_accel_max())
+            elif isinstance(self.shaping, Px4Response):  # SIH's rate loop takes them later (attitude_shaping.py)
+                tq = self.inner.update_rates(t, st, *self.shaping.delayed_rates(t, sp.rates))
             else:
                 tq = self.inner.update_rates(t, st, *sp.rates)
             thrust = clamp(sp.thrust, 0.0, 1.0)

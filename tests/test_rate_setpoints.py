@@ -11,8 +11,11 @@ from pymavlink import mavutil
 from rasmc_offboard.core.shaping import sqrt_controller
 from rasmc_offboard.core.types import AttitudeTarget, VehicleState
 from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
+from rasmc_offboard.onboard import exit_codes
+from rasmc_offboard.onboard.control_tick import ControlTick
 from rasmc_offboard.onboard.flight_log import read_flight_log
 from rasmc_offboard.onboard.rate_command import RateCommand, TargetShaping
+from sim_bridge.attitude_shaping import PX4_RATE_DELAY_S, Px4Response
 
 ARDUCOPTER = TargetShaping(0.15, (math.radians(1100.0), math.radians(1100.0), math.radians(270.0)))  # its defaults
 
@@ -90,8 +93,9 @@ def test_the_shaped_target_starts_again_from_the_vehicle_when_control_begins() -
 
 @pytest.mark.parametrize(("autopilot", "instance"), [("px4", 136), ("ardupilot", 137)])
 def test_rates_fly_hover_on_both_personalities(tmp_path: Path, autopilot: str, instance: int) -> None:
+    """FT-RASMC; the paper's RASMC, whose rate command is its surface law, rings on PX4 here as on real SIH."""
     result, code = run_sitl(SitlOptions(scenario="motor_loss_30", config="f450", setpoint="rates", autopilot=autopilot,
-                                        instance=instance, out_dir=tmp_path))
+                                        controller="ftrasmc", instance=instance, out_dir=tmp_path))
     assert code == 0 and result["outcome"]["reason"] == "done", result["outcome"]
     assert result["phases"]["nominal"]["pos_err_max_m"] < 0.15
     assert result["phases"]["fault"]["pos_err_max_m"] < 0.3
@@ -110,7 +114,8 @@ def test_the_position_loop_is_fitted_on_both_and_px4s_rate_command_is_its_attitu
     error, as PX4's own attitude loop, nothing fed forward. On both the position loop is fitted to the response,
     before the flight and again from the response identified in flight. On real PX4 SIH the unfitted loop rang at
     0.5 Hz into the oscillation guard (LQR and FT-RASMC), and so did the fitted one with the feed-forward
-    (docs/real-sitl-results.md). Identified in flight: the bridge 0.14 s, real SIH 0.16 s."""
+    (docs/real-sitl-results.md). Identified in flight: 0.16 s on both (the bridge's PX4 delays rate setpoints as
+    SIH does, ``test_the_bridges_px4_rate_path_rings_the_old_law_as_sih_did``)."""
     fits, tracking = {}, {}
     for autopilot, instance in (("ardupilot", 16), ("px4", 17)):
         result, code = run_sitl(SitlOptions(scenario="prototype_circle", config="f450", setpoint="rates",
@@ -131,6 +136,36 @@ def test_the_position_loop_is_fitted_on_both_and_px4s_rate_command_is_its_attitu
     before, in_flight = fits["px4"]
     assert before["response_s"] == pytest.approx(1.0 / 6.5 + 0.10)  # the rate command's 1 / P + PX4's delay
     assert before["scale"] < 0.6
-    assert in_flight["source"] == "identified in flight" and 0.1 < in_flight["response_s"] < 0.2
+    assert in_flight["source"] == "identified in flight"
+    assert in_flight["response_s"] == pytest.approx(0.16, abs=0.03)  # real SIH: 0.16 s (0.04 + 0.12)
     assert in_flight["scale"] > before["scale"]
     assert tracking["ardupilot"] < 0.08 and tracking["px4"] < 0.1
+
+
+def test_the_bridges_px4_rate_path_delays_a_rate_setpoint_and_restarts_after_a_pause() -> None:
+    response = Px4Response(250.0)
+    sent = [(0.004 * k, (0.1 * k, 0.0, 0.0)) for k in range(20)]
+    applied = [response.delayed_rates(t, r) for t, r in sent]
+    delay_ticks = round(PX4_RATE_DELAY_S / 0.004)
+    assert applied[:delay_ticks + 1] == [sent[0][1]] * (delay_ticks + 1)
+    assert applied[19] == sent[19 - delay_ticks][1]
+    assert response.delayed_rates(1.0, (9.0, 0.0, 0.0)) == (9.0, 0.0, 0.0)  # after a pause, nothing stale
+
+
+def test_the_bridges_px4_rate_path_rings_the_old_law_as_sih_did(tmp_path: Path, monkeypatch) -> None:
+    """The node's law before it became PX4's own attitude loop (the target's rate fed forward, the position loop
+    not fitted) rang into the oscillation guard at 0.5 Hz on real PX4 SIH, LQR at 4.4 s and FT-RASMC at 3.8 s; the
+    bridge flew it until its PX4 delayed rate setpoints as SIH does (``PX4_RATE_DELAY_S``), and now rings at
+    0.5-0.6 Hz too. Flown here the old way: the bridge, not the node, is under test."""
+    old_init = ControlTick.__init__
+
+    def old_law(self: ControlTick, *args: object, **kwargs: object) -> None:
+        old_init(self, *args, **kwargs)
+        self.rate_command.feed_forward = True
+
+    monkeypatch.setattr(ControlTick, "__init__", old_law)
+    monkeypatch.setattr(ControlTick, "_position_loop_sees_a_lagging_attitude", lambda self: False)
+    result, code = run_sitl(SitlOptions(scenario="prototype_circle", config="f450", setpoint="rates", controller="lqr",
+                                        instance=18, out_dir=tmp_path))
+    assert code == exit_codes.FAILSAFE and "oscillation" in result["outcome"]["detail"], result["outcome"]
+    assert result["outcome"]["t_s"] < 10.0
