@@ -12,7 +12,7 @@ from rasmc_offboard.core.shaping import sqrt_controller
 from rasmc_offboard.core.types import AttitudeTarget, VehicleState
 from rasmc_offboard.lab.sitl import SitlOptions, run_sitl
 from rasmc_offboard.onboard import exit_codes
-from rasmc_offboard.onboard.control_tick import ControlTick
+from rasmc_offboard.onboard.control_tick import UNSHAPED_RATES_RESPONSE_FACTOR, ControlTick
 from rasmc_offboard.onboard.flight_log import read_flight_log
 from rasmc_offboard.onboard.rate_command import RateCommand, TargetShaping
 from sim_bridge.attitude_shaping import PX4_RATE_DELAY_S, Px4Response
@@ -135,6 +135,7 @@ def test_the_position_loop_is_fitted_on_both_and_px4s_rate_command_is_its_attitu
     assert len(fits["ardupilot"]) == 2
     before, in_flight = fits["px4"]
     assert before["response_s"] == pytest.approx(1.0 / 6.5 + 0.10)  # the rate command's 1 / P + PX4's delay
+    assert before["fitted_s"] == pytest.approx(UNSHAPED_RATES_RESPONSE_FACTOR * before["response_s"])
     assert before["scale"] < 0.6
     assert in_flight["source"] == "identified in flight"
     assert in_flight["response_s"] == pytest.approx(0.16, abs=0.03)  # real SIH: 0.16 s (0.04 + 0.12)

@@ -114,6 +114,11 @@ def fly_sitl(scenario: Scenario, controller: str, instance: int, setpoint: str) 
         path.write_text(yaml.safe_dump(scenario_dict(scenario), sort_keys=False))
         result, code = run_sitl(SitlOptions(scenario=str(path), controller=controller, plant="f450", config="f450",
                                             instance=instance, setpoint=setpoint, out_dir=Path(tmp)))
+        outcome = result["outcome"]
+        if outcome["reason"] != "done":  # the minutes after it have no samples to judge
+            raise SystemExit(f"long flight: {controller} over the bridge, {setpoint} setpoints, ended at "
+                             f"{outcome.get('t_s') or 0.0:.1f} s of {scenario.duration_s:g} s: {outcome['reason']}: "
+                             f"{outcome.get('detail', '')} (exit {code})")
         _, record, _ = build_report(result["logs"]["flight_log"])
     summary = summarise(controller, f"sitl, {setpoint} setpoints", record, scenario, result["wall_s"])
     summary["outcome"] = result["outcome"]["reason"]

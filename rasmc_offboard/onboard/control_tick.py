@@ -47,6 +47,12 @@ UNSEEN_ATTITUDE_DELAY_S = {"px4": 0.10, "ardupilot": 0.02}
 # gains fitted to the rest was worse.
 PREDICTED_SHARE = 0.5
 FITTED_SHARE = 0.6
+# With unshaped rate setpoints (PX4) the node's own attitude P loop closes around the autopilot's delay and is
+# less damped than a lag behind that delay, which is all the fit describes: the position loop is fitted to this
+# many times the response (a phase budget of 0.8 rad instead of 1). At 1 FT-RASMC flew SIH's 20 s circles but
+# ended a 10-minute circle on the bridge (its PX4 rate path calibrated to SIH) in the oscillation guard at
+# 235 s (0.51 rad peak to peak at 0.8 Hz); at 1.25 it flew the 10 minutes (docs/long-flight.md).
+UNSHAPED_RATES_RESPONSE_FACTOR = 1.25
 
 
 def stopping_reference(end: Reference, s: float, time_constant_s: float) -> Reference:
@@ -329,6 +335,8 @@ class ControlTick:
             self.predictor.horizon_s = predicted_s
             fitted_s = FITTED_SHARE * response_s
             self.ctrl.limit_horizontal_observers(1.0 / fitted_s)
+        if self.setpoint_kind == "rates" and self.rate_command.shaping is None:
+            fitted_s *= UNSHAPED_RATES_RESPONSE_FACTOR
         r = self.ctrl.fit_inner_loop(fitted_s)
         self.log.event("position_loop_fit", tau, response_s=response_s, source=source, scale=r,
-                       predicted_s=predicted_s)
+                       predicted_s=predicted_s, fitted_s=fitted_s)
