@@ -46,6 +46,12 @@ PX4_RATE_DELAY_S = 0.04
 RESTART_TICKS = 2.5  # a pause longer than this many inner-loop periods restarts the shaping from the vehicle
 
 
+def resumed_after_pause(last_t: float | None, t: float, dt: float) -> bool:
+    """The first call, or the first after more than ``RESTART_TICKS`` periods without one (the vehicle was out
+    of the companion's hands): state carried from before must start afresh."""
+    return last_t is None or t - last_t > RESTART_TICKS * dt
+
+
 @dataclass(frozen=True)
 class ArduPilotShapingParams:
     """ArduCopter's defaults (4.7-dev, read from its SITL); ``ATC_INPUT_TC`` and the acceleration limits
@@ -95,7 +101,7 @@ class ArduPilotShaping:
         return BodyTorques(tq.roll + ff[0], tq.pitch + ff[1], tq.yaw + ff[2])
 
     def _restart_after_pause(self, t: float, st: VehicleState) -> None:
-        if self._last_t is None or t - self._last_t > RESTART_TICKS * self.dt:
+        if resumed_after_pause(self._last_t, t, self.dt):
             self.reset(st)
         self._last_t = t
 
@@ -145,7 +151,7 @@ class Px4Response:
     def delayed_rates(self, t: float, rates: tuple[float, float, float]) -> tuple[float, float, float]:
         """The rate setpoint of ``rate_delay_s`` ago (the oldest one, until that long has passed). After a
         pause of more than ``RESTART_TICKS`` periods (the vehicle out of the companion's hands) it starts afresh."""
-        if self._rates_t is None or t - self._rates_t > RESTART_TICKS * self.dt:
+        if resumed_after_pause(self._rates_t, t, self.dt):
             self._rates.clear()
         self._rates_t = t
         self._rates.append((t, rates))
@@ -154,7 +160,7 @@ class Px4Response:
         return self._rates[0][1]
 
     def torques(self, t: float, st: VehicleState, target: AttitudeTarget, inner: PidAttitude) -> BodyTorques:
-        if self._last_t is None or t - self._last_t > RESTART_TICKS * self.dt:
+        if resumed_after_pause(self._last_t, t, self.dt):
             self._roll, self._pitch = st.phi, st.theta
         self._last_t = t
         self._roll += self.alpha * (target.roll - self._roll)

@@ -41,8 +41,8 @@ def test_rate_command_feeds_forward_the_commands_own_rate() -> None:
 
 def test_without_feed_forward_the_rate_command_is_px4s_attitude_p_loop() -> None:
     """PX4's own attitude loop on an offboard target: rate = MC_*_P x error, nothing fed forward."""
-    rc = RateCommand((4.0, 4.0, 2.8), (10.0, 10.0, 10.0), 0.02, 0.005)
-    rc.feed_forward = False  # as ControlTick sets it for every controller but the paper's RASMC
+    rc = RateCommand((4.0, 4.0, 2.8), (10.0, 10.0, 10.0), 0.02, 0.005,
+                     feed_forward=False)  # as ControlTick builds it for every controller but the paper's RASMC
     for k in range(200):
         rc.new_target(AttitudeTarget(10.0, 0.01 * k, 0.0, 0.0))
     assert rc.body_rates(VehicleState(phi=1.89), AttitudeTarget(10.0, 1.99, 0.0, 0.0))[0] == pytest.approx(0.4)

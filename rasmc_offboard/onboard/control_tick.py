@@ -92,14 +92,14 @@ class ControlTick:
         self.ctrl = make_controller(controller, profile, "own" if setpoint == "actuator" else "autopilot")
         self.trajectory = make_trajectory(scenario.trajectory)
         attitude = profile.controllers.pid.attitude
-        surface_rates = controller == "rasmc"  # the paper's attitude surface gives its rate command
+        # The paper's attitude surface gives RASMC's rate command (att_d' + c e). Unshaped (PX4), the others' is
+        # PX4's own attitude loop, P times the error: with the command's rate fed forward as well, real PX4 SIH
+        # answered too fast for the response fit to describe (fit RMS 0.03-0.05 rad), the fit restored full gains
+        # and the circle rang (docs/real-sitl-results.md).
+        surface_rates = controller == "rasmc"
         self.rate_command = RateCommand(profile.controllers.rasmc.attitude.c if surface_rates else
                                         attitude.attitude_p, attitude.rate_max_rad_s, 1.0 / profile.loops.position_hz,
-                                        1.0 / profile.loops.attitude_hz)
-        # Unshaped (PX4), the others' rate command is PX4's own attitude loop, P times the error: with the
-        # command's rate fed forward as well, real PX4 SIH answered too fast for the response fit to describe
-        # (fit RMS 0.03-0.05 rad), the fit restored full gains and the circle rang (docs/real-sitl-results.md).
-        self.rate_command.feed_forward = surface_rates
+                                        1.0 / profile.loops.attitude_hz, feed_forward=surface_rates)
         # With torque setpoints the autopilot flies the proof of life as soon as it takes OFFBOARD, and PX4
         # shows OFFBOARD in its next 1 Hz HEARTBEAT only: zero torque would leave the attitude open loop for
         # up to a second. So it is held level in the air by the profile's PX4-style attitude loop, without
@@ -311,11 +311,15 @@ class ControlTick:
         the unfitted loop rang at 0.5 Hz into the oscillation guard (docs/real-sitl-results.md)."""
         return self.setpoint_kind in ("attitude", "rates")
 
+    def _unshaped_rates(self) -> bool:
+        """Rate setpoints whose targets the node does not shape (PX4): its own P loop is the attitude loop."""
+        return self.setpoint_kind == "rates" and self.rate_command.shaping is None
+
     def fit_to_parameters(self, time_constant_s: float | None, autopilot: str) -> None:
         """Before the flight: the attitude time constant the parameters give (with unshaped rate setpoints,
         the node's own rate command's), plus the delay they do not show."""
         source = "autopilot parameters"
-        if self.setpoint_kind == "rates" and self.rate_command.shaping is None:
+        if self._unshaped_rates():
             time_constant_s, source = self.rate_command.time_constant_s, "the rate command's attitude gain"
         if time_constant_s is None:
             return
@@ -335,7 +339,7 @@ class ControlTick:
             self.predictor.horizon_s = predicted_s
             fitted_s = FITTED_SHARE * response_s
             self.ctrl.limit_horizontal_observers(1.0 / fitted_s)
-        if self.setpoint_kind == "rates" and self.rate_command.shaping is None:
+        if self._unshaped_rates():
             fitted_s *= UNSHAPED_RATES_RESPONSE_FACTOR
         r = self.ctrl.fit_inner_loop(fitted_s)
         self.log.event("position_loop_fit", tau, response_s=response_s, source=source, scale=r,

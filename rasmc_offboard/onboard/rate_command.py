@@ -52,7 +52,8 @@ class TargetShaping:
 
 
 class RateCommand:
-    def __init__(self, gains: Vec3, rate_max: Vec3, position_period_s: float, tick_s: float) -> None:
+    def __init__(self, gains: Vec3, rate_max: Vec3, position_period_s: float, tick_s: float,
+                 feed_forward: bool = True) -> None:
         self.gains = gains
         self.rate_max = rate_max
         self.period = position_period_s
@@ -61,7 +62,7 @@ class RateCommand:
         self._last: Vec3 | None = None
         self._rate: Vec3 = (0.0, 0.0, 0.0)
         self.shaping: TargetShaping | None = None
-        self.feed_forward = True  # att_d' in the unshaped law; off: PX4's own attitude P loop (``P e`` only)
+        self.feed_forward = feed_forward  # att_d' in the unshaped law; off: PX4's own attitude P loop (``P e`` only)
         self._shaped: tuple[list[float], list[float]] | None = None  # Euler angles and rates of the shaped target
 
     def shape(self, shaping: TargetShaping) -> None:
