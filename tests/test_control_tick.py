@@ -11,7 +11,7 @@ import pytest
 
 from rasmc_offboard.core.profile import load_profile
 from rasmc_offboard.core.scenario import load_scenario
-from rasmc_offboard.core.types import ControlInput, VehicleState
+from rasmc_offboard.core.types import ControlInput, Reference, VehicleState
 from rasmc_offboard.onboard.control_tick import ControlTick
 from rasmc_offboard.onboard.flight_log import FlightLog, read_flight_log
 from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
@@ -172,3 +172,44 @@ def test_the_level_hold_acts_only_in_the_air_and_not_with_attitude_setpoints(log
     roll = actuator.proof_of_life(0.005, tilted, airborne=True).torque[0]
     assert roll < -0.01  # against the tilt and the rate
     assert tick(log, "hover", "attitude").proof_of_life(0.0, tilted, airborne=True).torque == (0.0, 0.0, 0.0)
+
+
+def _handed(ct: ControlTick, tau: float, state: VehicleState) -> Reference:
+    """The reference the position loop is handed on the tick at ``tau``."""
+    seen: list[Reference] = []
+    update = ct.ctrl.position.update
+    ct.ctrl.position.update = lambda t, st, ref: seen.append(ref) or update(t, st, ref)  # type: ignore[method-assign]
+    ct.last_position_ms = None  # due now
+    ct.position(tau, state)
+    ct.ctrl.position.update = update  # type: ignore[method-assign]
+    return seen[0]
+
+
+def test_the_feed_forward_acceleration_is_led_by_the_response_identified_in_flight(log: FlightLog) -> None:
+    ct = tick(log)  # attitude setpoints, prototype_circle: r = 1 m at 1 rad/s, so a = -(x, y) about the centre
+    state = VehicleState(x=1.0, z=2.5)
+    ct.begin(0, state, None)
+    ct.fit_to_parameters(0.25, "px4")  # the guess before the flight: slow on purpose, so no lead from it
+    assert ct.feedforward_lead_s == 0.0
+    ct.fit_position_loop(2.5, 0.2, "identified in flight")
+    assert ct.feedforward_lead_s == pytest.approx(0.2)
+    handed, now, ahead = _handed(ct, 3.0, state), ct.reference(3.0), ct.reference(3.2)
+    assert (handed.ax, handed.ay) == pytest.approx((ahead.ax, ahead.ay))
+    assert (handed.ax, handed.ay) != pytest.approx((now.ax, now.ay), abs=0.05)
+    assert (handed.x, handed.y, handed.z, handed.vx, handed.vy, handed.az) == \
+        pytest.approx((now.x, now.y, now.z, now.vx, now.vy, now.az))  # the loops' errors are to the reference now
+    log.close()
+    fits = [e for e in read_flight_log(log.path).events if e["event"] == "position_loop_fit"]
+    assert [e["feedforward_lead_s"] for e in fits] == pytest.approx([0.0, 0.2])
+
+
+def test_no_lead_with_torque_setpoints_or_when_the_profile_turns_it_off(log: FlightLog) -> None:
+    off = replace(PROFILE, node=replace(PROFILE.node, feedforward_lead=False))
+    hover = HoverThrustEstimator(PROFILE.vehicle.hover_thrust_normalised, PROFILE.vehicle.gravity_mps2)
+    for ct in (tick(log, setpoint="actuator"),  # the node's own attitude loop: nothing lags behind it
+               ControlTick(off, load_scenario("prototype_circle"), "rasmc", "attitude", hover, log)):
+        ct.begin(0, VehicleState(x=1.0, z=2.5), None)
+        ct.fit_position_loop(2.5, 0.2, "identified in flight")
+        assert ct.feedforward_lead_s == 0.0
+        handed, now = _handed(ct, 3.0, VehicleState(x=1.0, z=2.5)), ct.reference(3.0)
+        assert (handed.ax, handed.ay) == pytest.approx((now.ax, now.ay))

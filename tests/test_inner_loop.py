@@ -104,3 +104,23 @@ def test_on_px4s_attitude_loop_the_circle_flies_without_a_limit_cycle(tmp_path: 
     fits = [e for e in result["events"] if e.get("event") == "position_loop_fit"]
     assert fits[0]["source"].startswith("autopilot parameters") and fits[0]["scale"] < 1.0
     assert result["phases"]["tracking"]["pos_err_rms_m"] < 0.06, result["phases"]["tracking"]
+
+
+def test_behind_px4s_attitude_loop_the_led_feed_forward_tracks_the_circle_closer(tmp_path: Path) -> None:
+    """FT-RASMC compensates the drag and observes the wind, so what is left on the 1 m/s circle is the
+    feed-forward arriving a response late: measured 0.065 / 0.035 m (max / RMS) without the lead,
+    0.046 / 0.021 with it (README, "The feed-forward, led")."""
+    off = tmp_path / "off.yaml"
+    off.write_text("base: f450\nname: f450_no_lead\nnode: {feedforward_lead: false}\n")
+    tracking, leads = {}, {}
+    for name, config in (("led", "f450"), ("not led", str(off))):
+        result, code = run_sitl(SitlOptions(scenario="prototype_circle", controller="ftrasmc", plant="f450",
+                                            config=config, instance=348, setpoint="attitude",
+                                            out_dir=tmp_path / name.replace(" ", "_")))
+        assert code == exit_codes.DONE, result["outcome"]
+        fits = [e for e in result["events"] if e.get("event") == "position_loop_fit"]
+        leads[name] = [e["feedforward_lead_s"] for e in fits]
+        tracking[name] = result["phases"]["tracking"]
+    assert leads["not led"] == [0.0, 0.0] and leads["led"][0] == 0.0 and 0.1 < leads["led"][1] < 0.4, leads
+    assert tracking["led"]["pos_err_rms_m"] < 0.75 * tracking["not led"]["pos_err_rms_m"], tracking
+    assert tracking["led"]["pos_err_max_m"] < tracking["not led"]["pos_err_max_m"], tracking

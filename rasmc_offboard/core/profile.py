@@ -118,6 +118,9 @@ class NodeConfig:
     # response (onboard/delay_predictor.py). Off by default: on the real autopilots it helped FT-RASMC on
     # ArduCopter, cost LQR there and rang once on PX4 SIH (README "Predicting over the autopilot's response")
     attitude_prediction: bool = False
+    # attitude and rate setpoints: the reference's horizontal acceleration (the controllers' feed-forward) is
+    # taken that far ahead, so that it arrives when the reference needs it (ControlTick.feedforward_lead_s)
+    feedforward_lead: bool = True
 
 
 @dataclass(frozen=True)

@@ -124,6 +124,7 @@ class ControlTick:
         self.predictor = (DelayPredictor(profile.vehicle.mass_kg)
                           if setpoint == "attitude" and profile.node.attitude_prediction else None)
         self.predicted: VehicleState | None = None  # what the position loop last flew on, if predicted
+        self.feedforward_lead_s = 0.0  # set with the fit: how far ahead the feed-forward acceleration is taken
         self.last_thrust_norm = 0.0
         self.last_velocity: tuple[int, float] | None = None
         self.hover_at_start: float | None = None  # the hover-thrust estimate when control began
@@ -204,18 +205,35 @@ class ControlTick:
         if due or self.target_cmd is None:
             predictor = self.predictor
             if predictor is None or predictor.horizon_s <= 0.0:
-                self.target_cmd = self.ctrl.position.update(tau, state, ref)
+                self.target_cmd = self.ctrl.position.update(tau, state, self._led(ref, tau))
             else:
                 predictor.observe(tau, state)
                 self.ctrl.measure(tau, state)
                 ahead = self.reference(tau + predictor.horizon_s)
                 self.predicted = predictor.predict(tau, state)
-                self.target_cmd = self.ctrl.position.update(tau, self.predicted, ahead)
+                self.target_cmd = self.ctrl.position.update(tau, self.predicted,
+                                                            self._led(ahead, tau + predictor.horizon_s))
             if predictor is not None:
                 predictor.commanded(tau, self.target_cmd)
             self.last_position_ms = self.now_ms
             due = True
         return PositionStep(tau, ref, due)
+
+    def _led(self, ref: Reference, at: float) -> Reference:
+        """``ref`` (the reference at ``at``) with its horizontal acceleration from ``feedforward_lead_s`` later.
+
+        Behind the autopilot's attitude response a tilt commanded now accelerates the vehicle about that
+        much later, so a feed-forward of the acceleration due now arrives late: on a circle of radius r
+        at w, an error of about r w^3 lead / (the loop's position gain), 3-4 cm on the 1 m/s circles. The
+        acceleration the reference will need then cancels it (a preview feed-forward, as in Tomizuka's
+        zero-phase-error tracking, 1987). It is outside every loop, so no loop's stability changes;
+        position, velocity and the vertical axis (thrust is not behind the attitude loop) stay at ``at``.
+        Only a response identified in flight sets it: the guess from the parameters is made slow on
+        purpose (safe for the gains' fit) and led the start of the circles 0.15 s too far."""
+        if self.feedforward_lead_s <= 0.0:
+            return ref
+        ahead = self.reference(at + self.feedforward_lead_s)
+        return replace(ref, ax=ahead.ax, ay=ahead.ay)
 
     def setpoint(self, step: PositionStep, state: VehicleState, derate: float) -> tuple[Setpoint, dict[str, Any]]:
         """The attitude loop (``actuator``) or rate command (``rates``) on the position loop's target;
@@ -342,5 +360,7 @@ class ControlTick:
         if self._unshaped_rates():
             fitted_s *= UNSHAPED_RATES_RESPONSE_FACTOR
         r = self.ctrl.fit_inner_loop(fitted_s)
+        if self.profile.node.feedforward_lead and tau is not None:  # measured only: see ``_led``
+            self.feedforward_lead_s = max(0.0, response_s - predicted_s)
         self.log.event("position_loop_fit", tau, response_s=response_s, source=source, scale=r,
-                       predicted_s=predicted_s, fitted_s=fitted_s)
+                       predicted_s=predicted_s, fitted_s=fitted_s, feedforward_lead_s=self.feedforward_lead_s)
