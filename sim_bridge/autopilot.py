@@ -591,7 +591,12 @@ class Autopilot:
             if sp is not None and not self._stale_hold:  # ArduPilot: level out and hold where it is
                 self._stale_hold = True
                 self.hold_ref = Reference(st.x, st.y, st.z, psi=st.psi)
-            return self._fly_position(t, st, self.hold_ref, level=not self.personality.is_px4)
+            # ArduPilot levels out (its altitude held) once a setpoint times out and in GUIDED_NOGPS before one;
+            # in GUIDED after its takeoff, before any setpoint, ArduCopter's takeoff controller keeps running
+            # (ModeGuided::takeoff_run: the altitude, no horizontal velocity), so the vehicle holds in the wind.
+            companion = self.mode.name == self.personality.companion_mode
+            level = not self.personality.is_px4 and (sp is not None or companion)
+            return self._fly_position(t, st, self.hold_ref, level=level)
         if b == Behaviour.TAKEOFF:
             return self._fly_takeoff(t, st)
         if b == Behaviour.LAND:

@@ -106,3 +106,41 @@ def test_ardupilot_slews_rate_setpoints_at_its_acceleration_limits() -> None:
     assert roll.index(3.0) == math.ceil(3.0 / (accel[0] / hz)) - 1  # at the limit, then held there
     assert yaw.index(1.0) == math.ceil(1.0 / (accel[2] / hz)) - 1
     assert shaping.accel[0] == 0.0  # the torque feed-forward ends with the slew
+
+
+GUIDED_NOGPS = 20
+WINDY = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "prototype_circle.yaml"  # 3 m/s + gusts
+
+
+def test_after_its_guided_takeoff_ardupilot_holds_in_the_wind_until_a_setpoint_comes() -> None:
+    """ArduCopter keeps its takeoff controller running in GUIDED once the climb is done (ModeGuided::takeoff_run:
+    the altitude and no horizontal velocity) until a target arrives; GUIDED_NOGPS before one holds level only.
+    The bridge used to level out in both, so an --auto flight began 8.4 m downwind at 2.3 m/s (transient max
+    1.26 m on prototype_circle, 0.32 m now)."""
+    instance = 349
+    args = ["--instance", str(instance), "--lockstep", "--no-gcs", "--autopilot", "ardupilot", "--plant", "f450",
+            "--scenario", str(WINDY), "--config", "f450"]
+    with BridgeProcess(args):
+        c = LockstepClient(instance)
+        try:
+            c.wait_heartbeat()
+            assert c.attach(RATE_HZ) == 0
+
+            def idle(t: Tick) -> None:  # the tick answered, no setpoint (docs/lockstep.md)
+                c.mav.command_long_send(1, 1, mavlink.MAV_CMD_USER_1, 0, 2.0, t.time_boot_ms, 0, 0, 0, 0, 0)
+
+            tick = c.next_tick()
+            assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, GUIDED) == 0
+            assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
+            assert c.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 2.5) == 0
+            start = tick.position_ned
+            tick = c.fly(tick, 10.0, idle, RATE_HZ)  # the climb (about 2 s), then 8 s of hold in the wind
+            assert c.mode() == GUIDED and tick.position_ned[2] == pytest.approx(start[2] - 2.5, abs=0.2)
+            assert math.dist(tick.position_ned[:2], start[:2]) < 0.5, (start, tick.position_ned)
+            assert math.hypot(*tick.velocity_ned[:2]) < 0.3
+            held = tick.position_ned
+            assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, GUIDED_NOGPS) == 0
+            tick = c.fly(tick, 3.0, idle, RATE_HZ)  # level: the wind carries it off
+            assert c.mode() == GUIDED_NOGPS and math.dist(tick.position_ned[:2], held[:2]) > 1.0
+        finally:
+            c.close()
