@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from rasmc_offboard.core.profile import load_profile
+from rasmc_offboard.core.profile import Profile, load_profile
 from rasmc_offboard.core.scenario import load_scenario
 from rasmc_offboard.core.types import ControlInput, Reference, VehicleState
 from rasmc_offboard.onboard.control_tick import ControlTick
@@ -203,13 +203,23 @@ def test_the_feed_forward_acceleration_is_led_by_the_response_identified_in_flig
     assert [e["feedforward_lead_s"] for e in fits] == pytest.approx([0.0, 0.2])
 
 
-def test_no_lead_with_torque_setpoints_or_when_the_profile_turns_it_off(log: FlightLog) -> None:
-    off = replace(PROFILE, node=replace(PROFILE.node, feedforward_lead=False))
+def _profile_leading(setting: str | bool) -> Profile:
+    return replace(PROFILE, node=replace(PROFILE.node, feedforward_lead=setting))
+
+
+@pytest.mark.parametrize(("setpoint", "setting", "autopilot", "leads"), [
+    ("attitude", "auto", "px4", True), ("rates", "auto", "px4", True),
+    ("attitude", "auto", "ardupilot", False),  # real ArduCopter tracked worse with it
+    ("attitude", True, "ardupilot", True), ("attitude", False, "px4", False),
+    ("actuator", True, "px4", False),  # the node's own attitude loop: nothing lags behind it
+])
+def test_where_the_feed_forward_is_led(log: FlightLog, setpoint: str, setting: str | bool, autopilot: str,
+                                      leads: bool) -> None:
     hover = HoverThrustEstimator(PROFILE.vehicle.hover_thrust_normalised, PROFILE.vehicle.gravity_mps2)
-    for ct in (tick(log, setpoint="actuator"),  # the node's own attitude loop: nothing lags behind it
-               ControlTick(off, load_scenario("prototype_circle"), "rasmc", "attitude", hover, log)):
-        ct.begin(0, VehicleState(x=1.0, z=2.5), None)
-        ct.fit_position_loop(2.5, 0.2, "identified in flight")
-        assert ct.feedforward_lead_s == 0.0
-        handed, now = _handed(ct, 3.0, VehicleState(x=1.0, z=2.5)), ct.reference(3.0)
-        assert (handed.ax, handed.ay) == pytest.approx((now.ax, now.ay))
+    ct = ControlTick(_profile_leading(setting), load_scenario("prototype_circle"), "rasmc", setpoint, hover, log,
+                     autopilot)
+    ct.begin(0, VehicleState(x=1.0, z=2.5), None)
+    ct.fit_position_loop(2.5, 0.2, "identified in flight")
+    assert ct.feedforward_lead_s == (0.2 if leads else 0.0)
+    handed, ahead, now = _handed(ct, 3.0, VehicleState(x=1.0, z=2.5)), ct.reference(3.2), ct.reference(3.0)
+    assert (handed.ax, handed.ay) == pytest.approx((ahead.ax, ahead.ay) if leads else (now.ax, now.ay))

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from rasmc_offboard.core import config
 from rasmc_offboard.core.config import bounds, resolve_profile_path
@@ -119,8 +119,9 @@ class NodeConfig:
     # ArduCopter, cost LQR there and rang once on PX4 SIH (README "Predicting over the autopilot's response")
     attitude_prediction: bool = False
     # attitude and rate setpoints: the reference's horizontal acceleration (the controllers' feed-forward) is
-    # taken that far ahead, so that it arrives when the reference needs it (ControlTick.feedforward_lead_s)
-    feedforward_lead: bool = True
+    # taken the identified attitude response ahead, so that it arrives when the reference needs it
+    # (ControlTick._led). "auto": where it was measured to help, PX4 (control_tick.FEEDFORWARD_LEAD_AUTO); true, false
+    feedforward_lead: Literal["auto", True, False] = "auto"
 
 
 @dataclass(frozen=True)

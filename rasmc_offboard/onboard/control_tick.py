@@ -53,6 +53,13 @@ FITTED_SHARE = 0.6
 # ended a 10-minute circle on the bridge (its PX4 rate path calibrated to SIH) in the oscillation guard at
 # 235 s (0.51 rad peak to peak at 0.8 Hz); at 1.25 it flew the 10 minutes (docs/long-flight.md).
 UNSHAPED_RATES_RESPONSE_FACTOR = 1.25
+# The led feed-forward (``_led``) where ``node.feedforward_lead`` is "auto". PX4: over the bridge's PX4 it took
+# FT-RASMC's circle tracking from 0.065 / 0.035 to 0.046 / 0.021 m (max / RMS) and every controller's helix
+# closer; on SIH it was within that simulator's spread. ArduPilot: on real ArduCopter it cost FT-RASMC's circle
+# 5 mm of max and 1-2 mm of RMS in both of two alternated pairs (0.041 / 0.024 against 0.036 / 0.022 m), the
+# vehicle then 1.5 cm behind its reference where it had been 0.7 cm ahead: ArduCopter needs less lead than the
+# response identified in flight (docs/real-sitl-results.md, "The feed-forward, led, flown").
+FEEDFORWARD_LEAD_AUTO = {"px4": True, "ardupilot": False}
 
 
 def stopping_reference(end: Reference, s: float, time_constant_s: float) -> Reference:
@@ -84,8 +91,9 @@ class PositionStep:
 
 class ControlTick:
     def __init__(self, profile: Profile, scenario: Scenario, controller: str, setpoint: str,
-                 hover: HoverThrustEstimator, log: FlightLog) -> None:
+                 hover: HoverThrustEstimator, log: FlightLog, autopilot: str = "px4") -> None:
         self.profile, self.scenario, self.setpoint_kind = profile, scenario, setpoint
+        self.autopilot = autopilot
         self.hover = hover
         self.log = log
         # With attitude or rate setpoints the autopilot's attitude loop is inside the position loop.
@@ -322,6 +330,10 @@ class ControlTick:
         if fitted is not None:
             self.fit_position_loop(tau, fitted.effective_s, "identified in flight")
 
+    def _leads(self) -> bool:
+        setting = self.profile.node.feedforward_lead
+        return setting is True or (setting == "auto" and FEEDFORWARD_LEAD_AUTO[self.autopilot])
+
     def _position_loop_sees_a_lagging_attitude(self) -> bool:
         """Attitude or rate setpoints: an attitude loop outside the controller (the autopilot's, or with rate
         setpoints the node's rate command over the autopilot's rate loop) answers the position loop's tilt
@@ -360,7 +372,7 @@ class ControlTick:
         if self._unshaped_rates():
             fitted_s *= UNSHAPED_RATES_RESPONSE_FACTOR
         r = self.ctrl.fit_inner_loop(fitted_s)
-        if self.profile.node.feedforward_lead and tau is not None:  # measured only: see ``_led``
+        if self._leads() and tau is not None:  # measured only: see ``_led``
             self.feedforward_lead_s = max(0.0, response_s - predicted_s)
         self.log.event("position_loop_fit", tau, response_s=response_s, source=source, scale=r,
                        predicted_s=predicted_s, fitted_s=fitted_s, feedforward_lead_s=self.feedforward_lead_s)

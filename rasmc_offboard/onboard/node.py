@@ -144,7 +144,7 @@ class OffboardNode:
         self.supervisor = SafetySupervisor(prof.safety, self.node_mode)
         self.telemetry = TelemetryFilter()
         self.hover = HoverThrustEstimator(prof.vehicle.hover_thrust_normalised, prof.vehicle.gravity_mps2)
-        self.control = ControlTick(prof, opts.scenario, opts.controller, opts.setpoint, self.hover, log)
+        self.control = ControlTick(prof, opts.scenario, opts.controller, opts.setpoint, self.hover, log, opts.autopilot)
         self.stats = NodeStats()
         self.phase = Phase.CONNECTING
         self.streaming = False
