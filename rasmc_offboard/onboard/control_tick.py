@@ -331,6 +331,7 @@ class ControlTick:
             self.fit_position_loop(tau, fitted.effective_s, "identified in flight")
 
     def _leads(self) -> bool:
+        """Whether ``_led`` leads: ``node.feedforward_lead``, its "auto" by autopilot (``FEEDFORWARD_LEAD_AUTO``)."""
         setting = self.profile.node.feedforward_lead
         return setting is True or (setting == "auto" and FEEDFORWARD_LEAD_AUTO[self.autopilot])
 
