@@ -5,7 +5,9 @@
 Per log, over its control steps from ``--after`` seconds of scenario time (the braking to rest after the
 trajectory left out): the position error |state - reference| max and RMS (m), and the peak to peak of the
 measured roll and pitch minus their commands (deg), the figure the issue's "no attitude oscillation above
-5 deg peak to peak" is read against. docs/real-sitl-results.md quotes it for real-SITL flights.
+5 deg peak to peak" is read against; and, where the reference moves (0.5 m/s or more), the mean error along
+its velocity (cm, + ahead of it), which tells a feed-forward that arrives late (behind) from one that arrives
+early (README, "The feed-forward, led"). docs/real-sitl-results.md quotes it for real-SITL flights.
 """
 
 from __future__ import annotations
@@ -24,8 +26,11 @@ def summary(path: str, after_s: float) -> str:
     rms = math.sqrt(sum(e * e for e in errors) / len(errors))
     swing = [math.degrees(max(v) - min(v)) for v in ([s["state"][6] - s["cmd"][0] for s in steps],
                                                       [s["state"][7] - s["cmd"][1] for s in steps])]
+    along = [((s["state"][0] - s["ref"][0]) * s["ref"][3] + (s["state"][1] - s["ref"][1]) * s["ref"][4])
+             / math.hypot(s["ref"][3], s["ref"][4]) for s in steps if math.hypot(s["ref"][3], s["ref"][4]) >= 0.5]
+    ahead = f"; along the reference's velocity {100.0 * sum(along) / len(along):+.1f} cm" if along else ""
     return (f"{path}: from {after_s:g} s, position error max {max(errors):.3f} m, RMS {rms:.3f} m; attitude error "
-            f"peak to peak roll {swing[0]:.1f} deg, pitch {swing[1]:.1f} deg")
+            f"peak to peak roll {swing[0]:.1f} deg, pitch {swing[1]:.1f} deg{ahead}")
 
 
 def main() -> None:

@@ -123,11 +123,11 @@ def test_with_the_prediction_on_half_the_response_is_predicted_and_the_gains_fit
     hover = HoverThrustEstimator(PROFILE.vehicle.hover_thrust_normalised, PROFILE.vehicle.gravity_mps2)
     ct = ControlTick(predicting, load_scenario("prototype_circle"), "rasmc", "attitude", hover, log)
     velocity_gain = ct.ctrl.position.horizontal_velocity_gain()
-    ct.fit_to_parameters(0.25, "px4")  # 0.25 s + PX4's unseen 0.10 s
+    ct.fit_to_parameters(0.25)  # 0.25 s + PX4's unseen 0.10 s
     assert ct.predictor is not None and ct.predictor.horizon_s == pytest.approx(0.175)
     assert ct.ctrl.horizontal_scale == pytest.approx(min(1.0, 1.0 / (velocity_gain * 0.21)))
     plain = tick(log)  # the default: no prediction, the gains fitted to the whole response
-    plain.fit_to_parameters(0.25, "px4")
+    plain.fit_to_parameters(0.25)
     assert plain.predictor is None
     assert plain.ctrl.horizontal_scale == pytest.approx(min(1.0, 1.0 / (velocity_gain * 0.35)))
     rates = ControlTick(predicting, load_scenario("prototype_circle"), "rasmc", "rates", hover, log)
@@ -189,7 +189,7 @@ def test_the_feed_forward_acceleration_is_led_by_the_response_identified_in_flig
     ct = tick(log)  # attitude setpoints, prototype_circle: r = 1 m at 1 rad/s, so a = -(x, y) about the centre
     state = VehicleState(x=1.0, z=2.5)
     ct.begin(0, state, None)
-    ct.fit_to_parameters(0.25, "px4")  # the guess before the flight: slow on purpose, so no lead from it
+    ct.fit_to_parameters(0.25)  # the guess before the flight: slow on purpose, so no lead from it
     assert ct.feedforward_lead_s == 0.0
     ct.fit_position_loop(2.5, 0.2, "identified in flight")
     assert ct.feedforward_lead_s == pytest.approx(0.2)

@@ -56,7 +56,7 @@ UNSHAPED_RATES_RESPONSE_FACTOR = 1.25
 # The led feed-forward (``_led``) where ``node.feedforward_lead`` is "auto". PX4: over the bridge's PX4 it took
 # FT-RASMC's circle tracking from 0.065 / 0.035 to 0.046 / 0.021 m (max / RMS) and every controller's helix
 # closer; on SIH it was within that simulator's spread. ArduPilot: on real ArduCopter it cost FT-RASMC's circle
-# 5 mm of max and 1-2 mm of RMS in both of two alternated pairs (0.041 / 0.024 against 0.036 / 0.022 m), the
+# 5 mm of max and 1-2 mm of RMS in both of two alternated pairs (0.041 / 0.026 against 0.036 / 0.022 m), the
 # vehicle then 1.5 cm behind its reference where it had been 0.7 cm ahead: ArduCopter needs less lead than the
 # response identified in flight (docs/real-sitl-results.md, "The feed-forward, led, flown").
 FEEDFORWARD_LEAD_AUTO = {"px4": True, "ardupilot": False}
@@ -346,7 +346,7 @@ class ControlTick:
         """Rate setpoints whose targets the node does not shape (PX4): its own P loop is the attitude loop."""
         return self.setpoint_kind == "rates" and self.rate_command.shaping is None
 
-    def fit_to_parameters(self, time_constant_s: float | None, autopilot: str) -> None:
+    def fit_to_parameters(self, time_constant_s: float | None) -> None:
         """Before the flight: the attitude time constant the parameters give (with unshaped rate setpoints,
         the node's own rate command's), plus the delay they do not show."""
         source = "autopilot parameters"
@@ -354,7 +354,7 @@ class ControlTick:
             time_constant_s, source = self.rate_command.time_constant_s, "the rate command's attitude gain"
         if time_constant_s is None:
             return
-        delay = UNSEEN_ATTITUDE_DELAY_S[autopilot]
+        delay = UNSEEN_ATTITUDE_DELAY_S[self.autopilot]
         self.fit_position_loop(None, time_constant_s + delay, f"{source} + {delay:.2f} s delay")
 
     def fit_position_loop(self, tau: float | None, response_s: float, source: str) -> None:

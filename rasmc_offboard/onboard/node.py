@@ -445,7 +445,7 @@ class OffboardNode:
             self.log.event("rate_target_shaping", None, input_tc_s=params.shaping.input_tc_s,
                            accel_max_rad_s2=list(params.shaping.accel_max))
         if params.attitude_time_constant_s is not None:
-            self.control.fit_to_parameters(params.attitude_time_constant_s, opts.autopilot)
+            self.control.fit_to_parameters(params.attitude_time_constant_s)
         if opts.fault_plan is not None:
             await check_fault_plan(client, opts.autopilot, opts.fault_plan, opts.allow_fault_injection, self.log)
         await request_streams(client, {mavlink.MAVLINK_MSG_ID_ATTITUDE: self.control_hz,
