@@ -106,6 +106,15 @@ controllers:
       sigma_max: [2.0, 2.0, 2.0]
       lag_lumped_max_rad: 0.05
       lag_phase_in_s: 0.5
+      # Behind an autopilot's attitude loop (attitude / rate setpoints; docs/ft-rasmc.md Sec. 3, "the delivery
+      # gap"): T_g in {0.5, 1, 2, 4} s over the bridge's PX4 on motor_loss_30, wind_gust and prototype_circle,
+      # both modes, FT-RASMC lower than every baseline in 10 / 11 / 10 / 10 of their 14 phases (shorter takes
+      # up the motor loss's tilt faster: its fault 0.238 / 0.084 m with none, 0.202 / 0.064 at 0.5, 0.214 /
+      # 0.071 at 1, 0.221 / 0.076 at 2). Left at 2, paper_tuned's, twice as far below the position loop's
+      # crossover: on real PX4 SIH FT-RASMC's fitted circle rang into the oscillation guard (0.5 Hz) in the one
+      # flight at 1 s, in 1 of 9 at 2 s and in 2 of 6 without the gap, the same sitting: SIH's margin, which
+      # one flight at 1 s cannot tell from the gap's (docs/real-sitl-results.md).
+      delivery_gap_time_constant_s: 2.0
       surface_authority: 0.5   # beyond the knee 2 A / c^2 the surface brakes with half the tilt authority
     attitude:
       c: [10.0, 10.0, 10.0]

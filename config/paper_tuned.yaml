@@ -60,6 +60,11 @@ controllers:
       sigma_max: [2.0, 2.0, 2.0]
       lag_lumped_max_rad: 0.05
       lag_phase_in_s: 0.5
+      # Behind an autopilot's attitude loop (docs/ft-rasmc.md Sec. 3, "the delivery gap"): T_g in {0.5, 1, 2, 4} s
+      # over the bridge's PX4 on paper_helix, attitude and rate setpoints: lower than every baseline in 1 / 2 /
+      # 3 / 2 of the 6 phases; 2 picked (0: none, fault phase 0.112 / 0.063 m with attitude setpoints, 0.077 /
+      # 0.044 at 2).
+      delivery_gap_time_constant_s: 2.0
       surface_authority: 0.5   # beyond the knee 2 A / c^2 the surface brakes with half the tilt authority
     attitude:
       c: [25.0, 25.0, 25.0]

@@ -12,6 +12,7 @@ measured attitude only.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -124,3 +125,29 @@ def test_behind_px4s_attitude_loop_the_led_feed_forward_tracks_the_circle_closer
     assert leads["not led"] == [0.0, 0.0] and leads["led"][0] == 0.0 and 0.1 < leads["led"][1] < 0.4, leads
     assert tracking["led"]["pos_err_rms_m"] < 0.75 * tracking["not led"]["pos_err_rms_m"], tracking
     assert tracking["led"]["pos_err_max_m"] < tracking["not led"]["pos_err_max_m"], tracking
+
+
+def test_behind_px4s_attitude_loop_ftrasmc_lumps_what_the_loop_delivers_apart_from_its_command(
+        tmp_path: Path) -> None:
+    """paper_helix's fault swings the tilt at 1.5 Hz; behind PX4's attitude loop the thrust times the late
+    tilt has a mean the command has not (0.4 m/s^2). Fed the measured attitude only, FT-RASMC's observers
+    took it for the vehicle's own input: a steady error of 4.5 cm (-2.5, -3.1, +2.2 cm) over the fault
+    phase. Lumping the slow gap to the command through the response leaves 0.4 cm."""
+    off = tmp_path / "off.yaml"
+    off.write_text("base: paper_tuned\nname: paper_tuned_no_gap\n"
+                   "controllers: {ftrasmc: {position: {delivery_gap_time_constant_s: 0.0}}}\n")
+    steady, fault = {}, {}
+    for name, config in (("lumped", "paper_tuned"), ("not lumped", str(off))):
+        result, code = run_sitl(SitlOptions(scenario="paper_helix", controller="ftrasmc", plant="paper",
+                                            config=config, instance=356, setpoint="attitude",
+                                            out_dir=tmp_path / name.replace(" ", "_")))
+        assert code == exit_codes.DONE, result["outcome"]
+        steps = [s for s in read_flight_log(result["log"]).steps if not s["stopping"] and 10.0 <= s["t"] < 20.0]
+        mean = [sum(s["state"][i] - s["ref"][i] for s in steps) / len(steps) for i in range(3)]
+        steady[name] = math.hypot(*mean)
+        fault[name] = result["phases"]["fault"]
+        gaps = [s["estimates"]["delivery_gap_x"] for s in steps]
+        assert (max(map(abs, gaps)) > 0.05) == (name == "lumped"), (name, max(map(abs, gaps)))
+    assert steady["not lumped"] > 0.03 and steady["lumped"] < 0.015, steady
+    assert fault["lumped"]["pos_err_rms_m"] < 0.8 * fault["not lumped"]["pos_err_rms_m"], fault
+    assert fault["lumped"]["pos_err_max_m"] < fault["not lumped"]["pos_err_max_m"], fault

@@ -373,6 +373,7 @@ class ControlTick:
         if self._unshaped_rates():
             fitted_s *= UNSHAPED_RATES_RESPONSE_FACTOR
         r = self.ctrl.fit_inner_loop(fitted_s)
+        self.ctrl.lump_attitude_loop(response_s)
         if self._leads() and tau is not None:  # measured only: see ``_led``
             self.feedforward_lead_s = max(0.0, response_s - predicted_s)
         self.log.event("position_loop_fit", tau, response_s=response_s, source=source, scale=r,

@@ -77,6 +77,12 @@ class DualLoop:
         if limit is not None:
             limit(bandwidth_rad_s)
 
+    def lump_attitude_loop(self, response_s: float) -> None:
+        """For a position loop with disturbance observers (FT-RASMC): the attitude loop is an autopilot's."""
+        lump = getattr(self.position, "lump_attitude_loop", None)
+        if lump is not None:
+            lump(response_s)
+
     def fit_inner_loop(self, response_s: float) -> float:
         """Fit the horizontal position loop to the autopilot's attitude response (lag plus delay): the
         profile's gains slowed by ``inner_loop_scale``, never made faster than the profile's. Each call

@@ -70,6 +70,10 @@ class FtRasmcPositionGains:
     sigma_max: Vec3 = field(default=(2.0, 2.0, 2.0), metadata=NONNEG)  # m/s^2
     lag_lumped_max_rad: float = field(default=0.05, metadata=NONNEG)  # inner-loop lag the observer may lump
     lag_phase_in_s: float = field(default=0.5, metadata=POSITIVE)  # ... phased in after a saturation
+    # behind an autopilot's attitude loop (``lump_attitude_loop``): the time constant over which the
+    # observers lump what that loop delivers apart from the commanded thrust vector through its response;
+    # 0: they do not
+    delivery_gap_time_constant_s: float = field(default=2.0, metadata=NONNEG)
     surface_authority: float = field(default=0.5, metadata=bounds(ge=0.0, lt=1.0))  # 0: the paper's surface
 
 
@@ -184,6 +188,10 @@ class FtRasmcPosition:
         self._command = AttitudeTarget(self.thrust_n, 0.0, 0.0, 0.0)
         self._last_thrust_vector: tuple[float, float, float] | None = None
         self._measured_at: float | None = None  # the time ``measure`` last saw the measured state
+        self.gap_time_constant = gains.delivery_gap_time_constant_s
+        self._response_s: float | None = None  # ``lump_attitude_loop``; None: the loop is the node's own
+        self._expected: list[float] | None = None  # the commanded thrust vector through that response
+        self._gap = [0.0, 0.0, 0.0]  # the slow part of delivered minus expected
         self._design_bandwidth = gains.observer_bandwidth_rad_s
         self._horizontal_bandwidth_max = math.inf  # ``limit_horizontal_observers``
 
@@ -195,6 +203,8 @@ class FtRasmcPosition:
         self._command = AttitudeTarget(self.thrust_n, 0.0, 0.0, 0.0)
         self._last_thrust_vector = None
         self._linear_s = 0.0
+        self._expected = None
+        self._gap = [0.0, 0.0, 0.0]
         for axis, noise in zip(self.axes, self.noise, strict=True):
             axis.reset()
             noise.reset()
@@ -219,6 +229,8 @@ class FtRasmcPosition:
         self.thrust_n = target.thrust_n
         self._command = target
         self._last_thrust_vector = None  # the new thrust from now on: no average with the old one
+        if self._response_s is not None:
+            self._follow_delivery(st, target, dt)
         self._observe_thrust(st)
         for axis, s, rate, frozen in zip(self.axes, (sx, sy, sz), (st.vx, st.vy, st.vz), self.saturated, strict=True):
             axis.adapt(s, rate, dt, frozen)
@@ -256,6 +268,7 @@ class FtRasmcPosition:
 
         With the commanded attitude instead, the attitude loop's lag (large while the torque saturates)
         would be estimated as an external disturbance and fed back: a loop through the inner loop's lag.
+        Behind an autopilot's attitude loop the slow gap of ``lump_attitude_loop`` is added.
         """
         cmd, lag = self._command, self.lag_max * min(1.0, self._linear_s / self.lag_phase_in)
         phi = st.phi + max(-lag, min(lag, cmd.roll - st.phi))
@@ -263,10 +276,35 @@ class FtRasmcPosition:
         now = specific_thrust(AttitudeTarget(self.thrust_n, phi, theta, st.psi), self.mass)
         last = self._last_thrust_vector or now
         self._last_thrust_vector = now
-        mean = [0.5 * (a + b) for a, b in zip(now, last, strict=True)]
+        mean = [0.5 * (a + b) + gap for a, b, gap in zip(now, last, self._gap, strict=True)]
         mean[2] -= self.gravity
         for axis, u, rate in zip(self.axes, mean, (st.vx, st.vy, st.vz), strict=True):
             axis.observe(u, rate)
+
+    def lump_attitude_loop(self, response_s: float) -> None:
+        """The attitude loop is an autopilot's, answering in about ``response_s``: from now on the observers
+        also lump the slow part of what it delivers apart from the command through that response.
+
+        Behind that loop a tilt that swings (a fast disturbance, a torque fault) is delivered late, and
+        the thrust times the late tilt has a mean the command's has not: on paper_helix's fault phase
+        0.4 m/s^2 sideways, which the observers, fed the measured attitude, took for the vehicle's own
+        input and left as a 3 cm steady error. Against the command itself they would also lump the
+        loop's lag along the trajectory; against the command through the response only what that
+        response does not explain, filtered by ``delivery_gap_time_constant_s``."""
+        if self.gap_time_constant > 0.0:
+            self._response_s = max(0.0, response_s)
+            self._expected, self._gap = None, [0.0, 0.0, 0.0]  # the gap to the model it replaces is stale
+
+    def _follow_delivery(self, st: VehicleState, target: AttitudeTarget, dt: float) -> None:
+        """The commanded thrust vector through a first-order response, and the low-passed gap between it
+        and the thrust along the measured attitude (linear filters: the command's mean passes unchanged)."""
+        commanded = specific_thrust(target, self.mass)
+        expected = self._expected or commanded
+        k = min(1.0, dt / self._response_s) if self._response_s else 1.0
+        self._expected = [e + k * (c - e) for e, c in zip(expected, commanded, strict=True)]
+        delivered = specific_thrust(AttitudeTarget(target.thrust_n, st.phi, st.theta, st.psi), self.mass)
+        k = min(1.0, dt / self.gap_time_constant)
+        self._gap = [g + k * (e - d - g) for g, e, d in zip(self._gap, self._expected, delivered, strict=True)]
 
     def vertical_disturbance_mps2(self) -> float:
         return self.axes[2].observer.z3
@@ -284,6 +322,7 @@ class FtRasmcPosition:
         out.update({f"sigma_{n}": a.sigma_hat for n, a in zip(self.AXES, self.axes)})
         out.update({f"dist_{n}": a.observer.z3 for n, a in zip(self.AXES, self.axes)})
         out.update({f"observer_bw_{n}": a.observer.bandwidth for n, a in zip(self.AXES, self.axes)})
+        out.update({f"delivery_gap_{n}": gap for n, gap in zip(self.AXES, self._gap)})
         out.update({f"pos_noise_{n}_m": noise.estimate or 0.0 for n, noise in zip(self.AXES, self.noise)})  # 0: not yet
         return out
 
