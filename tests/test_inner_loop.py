@@ -107,24 +107,32 @@ def test_on_px4s_attitude_loop_the_circle_flies_without_a_limit_cycle(tmp_path: 
     assert result["phases"]["tracking"]["pos_err_rms_m"] < 0.06, result["phases"]["tracking"]
 
 
+def _with_and_without(tmp_path: Path, scenario: str, plant: str, config: str, without: str,
+                      instance: int) -> dict[str, dict]:
+    """One attitude-setpoint FT-RASMC flight over the bridge's PX4 with ``config`` and one with ``without`` (a
+    profile over it, YAML), as ``{"with": result, "without": result}``."""
+    off = tmp_path / "without.yaml"
+    off.write_text(f"base: {config}\nname: {config}_without\n{without}\n")
+    results = {}
+    for name, profile in (("with", config), ("without", str(off))):
+        result, code = run_sitl(SitlOptions(scenario=scenario, controller="ftrasmc", plant=plant, config=profile,
+                                            instance=instance, setpoint="attitude", out_dir=tmp_path / name))
+        assert code == exit_codes.DONE, result["outcome"]
+        results[name] = result
+    return results
+
+
 def test_behind_px4s_attitude_loop_the_led_feed_forward_tracks_the_circle_closer(tmp_path: Path) -> None:
     """FT-RASMC compensates the drag and observes the wind, so what is left on the 1 m/s circle is the
     feed-forward arriving a response late: measured 0.065 / 0.035 m (max / RMS) without the lead,
     0.046 / 0.021 with it (README, "The feed-forward, led")."""
-    off = tmp_path / "off.yaml"
-    off.write_text("base: f450\nname: f450_no_lead\nnode: {feedforward_lead: false}\n")
-    tracking, leads = {}, {}
-    for name, config in (("led", "f450"), ("not led", str(off))):
-        result, code = run_sitl(SitlOptions(scenario="prototype_circle", controller="ftrasmc", plant="f450",
-                                            config=config, instance=348, setpoint="attitude",
-                                            out_dir=tmp_path / name.replace(" ", "_")))
-        assert code == exit_codes.DONE, result["outcome"]
-        fits = [e for e in result["events"] if e.get("event") == "position_loop_fit"]
-        leads[name] = [e["feedforward_lead_s"] for e in fits]
-        tracking[name] = result["phases"]["tracking"]
-    assert leads["not led"] == [0.0, 0.0] and leads["led"][0] == 0.0 and 0.1 < leads["led"][1] < 0.4, leads
-    assert tracking["led"]["pos_err_rms_m"] < 0.75 * tracking["not led"]["pos_err_rms_m"], tracking
-    assert tracking["led"]["pos_err_max_m"] < tracking["not led"]["pos_err_max_m"], tracking
+    flights = _with_and_without(tmp_path, "prototype_circle", "f450", "f450", "node: {feedforward_lead: false}", 348)
+    leads = {name: [e["feedforward_lead_s"] for e in r["events"] if e.get("event") == "position_loop_fit"]
+             for name, r in flights.items()}
+    tracking = {name: r["phases"]["tracking"] for name, r in flights.items()}
+    assert leads["without"] == [0.0, 0.0] and leads["with"][0] == 0.0 and 0.1 < leads["with"][1] < 0.4, leads
+    assert tracking["with"]["pos_err_rms_m"] < 0.75 * tracking["without"]["pos_err_rms_m"], tracking
+    assert tracking["with"]["pos_err_max_m"] < tracking["without"]["pos_err_max_m"], tracking
 
 
 def test_behind_px4s_attitude_loop_ftrasmc_lumps_what_the_loop_delivers_apart_from_its_command(
@@ -133,21 +141,16 @@ def test_behind_px4s_attitude_loop_ftrasmc_lumps_what_the_loop_delivers_apart_fr
     tilt has a mean the command has not (0.4 m/s^2). Fed the measured attitude only, FT-RASMC's observers
     took it for the vehicle's own input: a steady error of 4.5 cm (-2.5, -3.1, +2.2 cm) over the fault
     phase. Lumping the slow gap to the command through the response leaves 0.4 cm."""
-    off = tmp_path / "off.yaml"
-    off.write_text("base: paper_tuned\nname: paper_tuned_no_gap\n"
-                   "controllers: {ftrasmc: {position: {delivery_gap_time_constant_s: 0.0}}}\n")
+    flights = _with_and_without(tmp_path, "paper_helix", "paper", "paper_tuned",
+                                "controllers: {ftrasmc: {position: {delivery_gap_time_constant_s: 0.0}}}", 356)
     steady, fault = {}, {}
-    for name, config in (("lumped", "paper_tuned"), ("not lumped", str(off))):
-        result, code = run_sitl(SitlOptions(scenario="paper_helix", controller="ftrasmc", plant="paper",
-                                            config=config, instance=356, setpoint="attitude",
-                                            out_dir=tmp_path / name.replace(" ", "_")))
-        assert code == exit_codes.DONE, result["outcome"]
+    for name, result in flights.items():
         steps = [s for s in read_flight_log(result["log"]).steps if not s["stopping"] and 10.0 <= s["t"] < 20.0]
         mean = [sum(s["state"][i] - s["ref"][i] for s in steps) / len(steps) for i in range(3)]
         steady[name] = math.hypot(*mean)
         fault[name] = result["phases"]["fault"]
         gaps = [s["estimates"]["delivery_gap_x"] for s in steps]
-        assert (max(map(abs, gaps)) > 0.05) == (name == "lumped"), (name, max(map(abs, gaps)))
-    assert steady["not lumped"] > 0.03 and steady["lumped"] < 0.015, steady
-    assert fault["lumped"]["pos_err_rms_m"] < 0.8 * fault["not lumped"]["pos_err_rms_m"], fault
-    assert fault["lumped"]["pos_err_max_m"] < fault["not lumped"]["pos_err_max_m"], fault
+        assert (max(map(abs, gaps)) > 0.05) == (name == "with"), (name, max(map(abs, gaps)))
+    assert steady["without"] > 0.03 and steady["with"] < 0.015, steady
+    assert fault["with"]["pos_err_rms_m"] < 0.8 * fault["without"]["pos_err_rms_m"], fault
+    assert fault["with"]["pos_err_max_m"] < fault["without"]["pos_err_max_m"], fault
