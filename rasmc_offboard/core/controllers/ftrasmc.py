@@ -229,9 +229,7 @@ class FtRasmcPosition:
         self.thrust_n = target.thrust_n
         self._command = target
         self._last_thrust_vector = None  # the new thrust from now on: no average with the old one
-        if self._response_s is not None:
-            self._follow_delivery(st, target, dt)
-        self._observe_thrust(st)
+        self._observe_thrust(st, new_command=(applied, dt))
         for axis, s, rate, frozen in zip(self.axes, (sx, sy, sz), (st.vx, st.vy, st.vz), self.saturated, strict=True):
             axis.adapt(s, rate, dt, frozen)
         return target
@@ -262,18 +260,21 @@ class FtRasmcPosition:
     def _capped(self, axis: int, bandwidth: float) -> float:
         return min(bandwidth, self._horizontal_bandwidth_max) if axis < 2 else bandwidth
 
-    def _observe_thrust(self, st: VehicleState) -> None:
+    def _observe_thrust(self, st: VehicleState, new_command: tuple[Vec3, float] | None = None) -> None:
         """Hold for the observers the specific thrust the vehicle gets: the thrust command along the
         *measured* attitude, averaged with the previous one over the period.
 
         With the commanded attitude instead, the attitude loop's lag (large while the torque saturates)
         would be estimated as an external disturbance and fed back: a loop through the inner loop's lag.
-        Behind an autopilot's attitude loop the slow gap of ``lump_attitude_loop`` is added.
+        Behind an autopilot's attitude loop the slow gap of ``lump_attitude_loop`` is added, followed once
+        per new command (``new_command``: its specific thrust and the step it was made over).
         """
         cmd, lag = self._command, self.lag_max * min(1.0, self._linear_s / self.lag_phase_in)
         phi = st.phi + max(-lag, min(lag, cmd.roll - st.phi))
         theta = st.theta + max(-lag, min(lag, cmd.pitch - st.theta))
         now = specific_thrust(AttitudeTarget(self.thrust_n, phi, theta, st.psi), self.mass)
+        if new_command is not None and self._response_s is not None:
+            self._follow_delivery(new_command[0], now, new_command[1])
         last = self._last_thrust_vector or now
         self._last_thrust_vector = now
         mean = [0.5 * (a + b) + gap for a, b, gap in zip(now, last, self._gap, strict=True)]
@@ -288,21 +289,20 @@ class FtRasmcPosition:
         Behind that loop a tilt that swings (a fast disturbance, a torque fault) is delivered late, and
         the thrust times the late tilt has a mean the command's has not: on paper_helix's fault phase
         0.4 m/s^2 sideways, which the observers, fed the measured attitude, took for the vehicle's own
-        input and left as a 3 cm steady error. Against the command itself they would also lump the
+        input and left as a 4.5 cm steady error. Against the command itself they would also lump the
         loop's lag along the trajectory; against the command through the response only what that
         response does not explain, filtered by ``delivery_gap_time_constant_s``."""
         if self.gap_time_constant > 0.0:
             self._response_s = max(0.0, response_s)
             self._expected, self._gap = None, [0.0, 0.0, 0.0]  # the gap to the model it replaces is stale
 
-    def _follow_delivery(self, st: VehicleState, target: AttitudeTarget, dt: float) -> None:
+    def _follow_delivery(self, commanded: Vec3, delivered: Vec3, dt: float) -> None:
         """The commanded thrust vector through a first-order response, and the low-passed gap between it
-        and the thrust along the measured attitude (linear filters: the command's mean passes unchanged)."""
-        commanded = specific_thrust(target, self.mass)
+        and ``delivered``, the thrust along the measured attitude (linear filters: the command's mean passes
+        unchanged)."""
         expected = self._expected or commanded
         k = min(1.0, dt / self._response_s) if self._response_s else 1.0
         self._expected = [e + k * (c - e) for e, c in zip(expected, commanded, strict=True)]
-        delivered = specific_thrust(AttitudeTarget(target.thrust_n, st.phi, st.theta, st.psi), self.mass)
         k = min(1.0, dt / self.gap_time_constant)
         self._gap = [g + k * (e - d - g) for g, e, d in zip(self._gap, self._expected, delivered, strict=True)]
 
