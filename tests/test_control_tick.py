@@ -62,6 +62,18 @@ def test_the_position_loop_runs_on_the_ticks_that_fall_on_its_period(log: Flight
     assert due == [True, False, False, False, True, False, False, False, True]
 
 
+def test_a_tick_that_comes_a_little_early_is_still_a_position_step(log: FlightLog) -> None:
+    """Against a real-time autopilot the ticks jitter: on PX4 SIH with attitude setpoints (50 Hz ticks, each
+    a position step) 5-35 % came a few milliseconds early, and the steps fell to the tick after them."""
+    ct = tick(log)
+    times = [1000, 1016, 1040, 1058, 1080, 1097, 1120, 1124, 1140]  # the 1124 of a burst is no step
+    due = []
+    for ms in times:
+        tau = ct.begin(ms, VehicleState(x=1.0, z=2.5), None)
+        due.append(ct.position(tau, VehicleState(x=1.0, z=2.5)).due)
+    assert due == [True, True, True, True, True, True, True, False, True]
+
+
 def test_a_setpoint_carries_the_derate_and_the_angle_boost_compensation(log: FlightLog) -> None:
     state = VehicleState(x=1.0, z=2.5, phi=0.2, theta=-0.1)
     plain, derated, boosted = (tick(log, setpoint="actuator") for _ in range(3))

@@ -47,6 +47,28 @@ def test_a_constant_disturbance_leaves_no_steady_error() -> None:
     assert np.abs(rasmc_error[late]).max() > 10 * np.abs(error[late]).max()
 
 
+def test_a_velocity_estimate_biased_against_its_position_leaves_no_steady_error() -> None:
+    """PX4 SIH's estimator reports a velocity that is not its position's derivative (0.02-0.27 m/s over 20 s).
+    The law alone holds ``c e' + h (e' + c e) = 0`` with ``e' = -bias``, so ``e = bias (c + h) / (c h)``; the
+    observers' velocity takes the bias out."""
+    bias = (0.2, -0.2, 0.1)
+
+    def biased(state: VehicleState) -> VehicleState:
+        return dataclasses.replace(state, vx=state.vx + bias[0], vy=state.vy + bias[1], vz=state.vz + bias[2])
+
+    def steady_error(profile: Profile) -> np.ndarray:
+        a = run_offline(_hover(15.0, []), profile, "ftrasmc", "paper", sensor=biased, estimates=False).record.arrays()
+        late = a["t"] >= 10.0
+        return np.abs(a["reference"][late, :3] - a["state"][late, :3]).max(axis=0)
+
+    g = TUNED.controllers.ftrasmc
+    off = dataclasses.replace(g, position=dataclasses.replace(g.position, velocity_bias_time_constant_s=0.0))
+    without = steady_error(dataclasses.replace(TUNED, controllers=dataclasses.replace(TUNED.controllers, ftrasmc=off)))
+    c, h = np.array(g.position.c), np.array(g.position.h)
+    assert without == pytest.approx(np.abs(bias) * (c + h) / (c * h), rel=0.1)  # 11.4, 11.4, 5.7 cm
+    assert steady_error(TUNED).max() < 0.002
+
+
 def test_bounds_decrease_after_the_disturbance_stops() -> None:
     """Leakage: the bound follows the disturbance down instead of ratcheting at its peak (paper's law)."""
     pulse = [Disturbance(start_s=1.0, end_s=4.0, signal=Signal(amplitude=2.0, frequency_hz=1.5), axes=("x",))]

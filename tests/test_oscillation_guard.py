@@ -53,6 +53,20 @@ def test_attitude_response_fit_recovers_lag_and_delay() -> None:
     assert response.lag_s == pytest.approx(lag, abs=0.021) and response.delay_s == pytest.approx(delay, abs=0.021)
     assert fit(t, np.zeros_like(commanded), measured) is None  # nothing commanded: nothing to learn
 
+    # Against a real-time autopilot some position steps come a period late (PX4 SIH: up to a third of them
+    # in the first seconds): the node then held its command for two periods, and the fit must see that.
+    late = rng.random(len(t)) < 0.25
+    late[:2] = False
+    kept = np.flatnonzero(~late)
+    held = np.maximum.accumulate(np.where(late, 0, np.arange(len(t))))
+    measured = np.zeros_like(commanded)
+    for k in range(1, len(t)):
+        u = commanded[held[max(k - 1 - d, 0)]]
+        measured[k] = measured[k - 1] + dt / (lag + dt) * (u - measured[k - 1])
+    response = fit(t[kept], commanded[kept], measured[kept])
+    assert response is not None
+    assert response.effective_s == pytest.approx(lag + delay, abs=0.021)
+
 
 def _scanning_guard(max_rad: float, min_hz: float, window_s: float):
     """The guard as it was before its running extremes: the whole window scanned every sample."""

@@ -4,7 +4,7 @@ With attitude setpoints the autopilot closes the attitude loop, and the position
 command reaches the vehicle late. ``fit`` identifies a first-order lag behind a pure delay from
 commanded against measured roll and pitch on the first seconds in control; the node logs it
 (``attitude_response``) beside the guess from parameters (``ATC_INPUT_TC``, or ``1 / MC_ROLL_P``
-on PX4) and warns when it is slow. Measured on real SITL: PX4 SIH 0.12-0.14 s of lag behind a
+on PX4) and warns when it is slow. Measured on real SITL: PX4 SIH 0.14 s of lag behind a
 0.10 s delay; ArduCopter 0.15-0.20 s of ``ATC_INPUT_TC`` shaping behind 0.02 s. Controllers
 tuned against a fast inner loop ring at 0.5-1 Hz on PX4's (measured with LQR and RASMC); a lead
 on the tilt command was tried and made it worse (the delay, not the lag, dominates), so the
@@ -37,12 +37,15 @@ class AttitudeResponse:
 
 
 def fit(t: np.ndarray, commanded: np.ndarray, measured: np.ndarray) -> AttitudeResponse | None:
-    """Least-squares lag and delay from samples (rows: time; columns: roll, pitch), or None if unexcited."""
+    """Least-squares lag and delay from samples (rows: time; columns: roll, pitch), or None if unexcited.
+
+    The samples need not be evenly spaced; they are put on an even grid first (``evenly_spaced``)."""
     if len(t) < 50 or float(np.std(commanded)) < 0.01:
         return None
     dt = float(np.median(np.diff(t)))
     if not dt > 0.0:
         return None
+    t, commanded, measured = evenly_spaced(t, commanded, measured, dt)
     # Every candidate lag at once (one row each), so the fit costs a few milliseconds of the control loop.
     alphas = (dt / (LAG_GRID_S + dt))[:, None]
     y = np.empty((len(LAG_GRID_S), *commanded.shape))
@@ -58,6 +61,22 @@ def fit(t: np.ndarray, commanded: np.ndarray, measured: np.ndarray) -> AttitudeR
             best = (float(errors[i]), float(LAG_GRID_S[i]), d)
     assert best is not None
     return AttitudeResponse(best[1], best[2] * dt, best[0], "fitted")
+
+
+def evenly_spaced(t: np.ndarray, commanded: np.ndarray, measured: np.ndarray,
+                  dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The samples on a grid ``dt`` apart from the first: each command held until the next (the autopilot
+    flies the last setpoint it has), the measurement interpolated.
+
+    Against a real-time autopilot the node's position steps are not evenly spaced: a telemetry tick that
+    comes early is not a step, so the next one is two periods on (on PX4 SIH 5-35 % of the first 2.5 s's
+    steps went so). A fit that took them as evenly spaced saw time shortened by that share and found every
+    SIH flight's 0.14 s lag + 0.10 s delay as 0.16-0.22 s; the circles fitted to 0.18 s or less rang into
+    the oscillation guard (docs/real-sitl-results.md). Evenly spaced samples (lockstep) come back as they are."""
+    grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt + 1e-6)) + 1)
+    held = np.searchsorted(t, grid + 1e-6 * dt, side="right") - 1
+    interpolated = np.column_stack([np.interp(grid, t, measured[:, j]) for j in range(measured.shape[1])])
+    return grid, commanded[held], interpolated
 
 
 def slow_response_warning(response: AttitudeResponse) -> str | None:

@@ -62,6 +62,12 @@ UNSHAPED_RATES_RESPONSE_FACTOR = 1.25
 FEEDFORWARD_LEAD_AUTO = {"px4": True, "ardupilot": False}
 
 
+def control_rate_hz(profile: Profile, setpoint: str) -> float:
+    """The node's tick rate: the attitude loop's where the companion runs it (all of it, or its outer part:
+    actuator and rate setpoints), the position loop's otherwise."""
+    return profile.loops.attitude_hz if setpoint in ("actuator", "rates") else profile.loops.position_hz
+
+
 def stopping_reference(end: Reference, s: float, time_constant_s: float) -> Reference:
     """From the trajectory's last point, brake to rest with velocity and acceleration continuous.
 
@@ -118,7 +124,11 @@ class ControlTick:
                                        profile.vehicle.inertia_kgm2, profile.limits.torque_max_nm,
                                        profile.loops.attitude_hz)
                            if setpoint == "actuator" else None)
-        self.position_period_ms = round(1000.0 / profile.loops.position_hz)
+        # A tick at least this long after the last position step is the next one: the period less half a tick,
+        # since against a real-time autopilot the ticks jitter (on PX4 SIH with attitude setpoints, whose ticks
+        # are the position loop's, 5-35 % came a little early and the step fell to the tick after: the loop ran
+        # at 39-47 Hz of its 50); in lockstep every tick is on time and the steps are the same as with no margin.
+        self.position_due_ms = 1000.0 / profile.loops.position_hz - 500.0 / control_rate_hz(profile, setpoint)
         self.angle_boost = False  # ArduPilot ATC_ANGLE_BOOST: it divides our throttle by cos(tilt) itself
         self.t0_ms: int | None = None  # the trajectory clock's zero: the first tick in control
         self.now_ms = 0
@@ -209,7 +219,7 @@ class ControlTick:
         """The reference, and the position loop on the ticks that fall on its period: with a delay to
         predict over, on the state and the reference that far ahead (``delay_predictor.py``)."""
         ref = self.reference(tau)
-        due = self.last_position_ms is None or self.now_ms - self.last_position_ms >= self.position_period_ms - 0.5
+        due = self.last_position_ms is None or self.now_ms - self.last_position_ms >= self.position_due_ms
         if due or self.target_cmd is None:
             predictor = self.predictor
             if predictor is None or predictor.horizon_s <= 0.0:

@@ -52,7 +52,7 @@ from rasmc_offboard.onboard.autopilot_setup import (
     request_streams,
 )
 from rasmc_offboard.onboard.command_queue import CommandQueue, HandBackCommands
-from rasmc_offboard.onboard.control_tick import ControlTick
+from rasmc_offboard.onboard.control_tick import ControlTick, control_rate_hz
 from rasmc_offboard.onboard.fault_plan import (
     Abort,
     ClearFailure,
@@ -151,8 +151,7 @@ class OffboardNode:
         self.lockstep = False
         self.lockstep_asked = False  # the attach is out, its answer not yet in
         self.lockstep_slowed = False  # re-attached at LOCKSTEP_MONITOR_HZ for the hand-back
-        # The companion runs the attitude loop (all of it, or its outer part) in actuator and rates modes.
-        self.control_hz = prof.loops.attitude_hz if opts.setpoint in ("actuator", "rates") else prof.loops.position_hz
+        self.control_hz = control_rate_hz(prof, opts.setpoint)
         self.last_setpoint: Setpoint | None = None
         self.stream_since_ms: int | None = None  # the setpoint stream has run without a gap since
         # --auto: (time_boot_ms, the autopilot's STATUSTEXT count) at the first tick that found it not ready

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from rasmc_offboard.core.config import bounds
 from rasmc_offboard.core.controllers.adrc import Eso
@@ -74,6 +74,9 @@ class FtRasmcPositionGains:
     # observers lump what that loop delivers apart from the commanded thrust vector through its response;
     # 0: they do not
     delivery_gap_time_constant_s: float = field(default=2.0, metadata=NONNEG)
+    # the time constant over which the measured velocity's bias against the observer's (the derivative of the
+    # measured position) is estimated and taken out (``_unbiased_velocity``); 0: it is not
+    velocity_bias_time_constant_s: float = field(default=2.0, metadata=NONNEG)
     surface_authority: float = field(default=0.5, metadata=bounds(ge=0.0, lt=1.0))  # 0: the paper's surface
 
 
@@ -194,6 +197,8 @@ class FtRasmcPosition:
         self._gap = [0.0, 0.0, 0.0]  # the slow part of delivered minus expected
         self._design_bandwidth = gains.observer_bandwidth_rad_s
         self._horizontal_bandwidth_max = math.inf  # ``limit_horizontal_observers``
+        self.bias_time_constant = gains.velocity_bias_time_constant_s
+        self._velocity_bias = [0.0, 0.0, 0.0]
 
     def reset(self) -> None:
         self.clock.reset()
@@ -205,6 +210,7 @@ class FtRasmcPosition:
         self._linear_s = 0.0
         self._expected = None
         self._gap = [0.0, 0.0, 0.0]
+        self._velocity_bias = [0.0, 0.0, 0.0]
         for axis, noise in zip(self.axes, self.noise, strict=True):
             axis.reset()
             noise.reset()
@@ -218,6 +224,7 @@ class FtRasmcPosition:
         ax.observer.update(st.x, st.vx, dt)
         ay.observer.update(st.y, st.vy, dt)
         az.observer.update(st.z, st.vz, dt)
+        st = self._unbiased_velocity(st, dt)
         lx, sx = ax.law(ref.x - st.x, ref.vx - st.vx, st.vx)
         ly, sy = ay.law(ref.y - st.y, ref.vy - st.vy, st.vy)
         lz, sz = az.law(ref.z - st.z, ref.vz - st.vz, st.vz)
@@ -233,6 +240,23 @@ class FtRasmcPosition:
         for axis, s, rate, frozen in zip(self.axes, (sx, sy, sz), (st.vx, st.vy, st.vz), self.saturated, strict=True):
             axis.adapt(s, rate, dt, frozen)
         return target
+
+    def _unbiased_velocity(self, st: VehicleState, dt: float) -> VehicleState:
+        """``st`` with the slow part of its velocity taken from its position (through the observers).
+
+        An autopilot's estimator can report a velocity that is not the derivative of the position it
+        reports (its GPS fusion moves the position without the velocity): over 20 s, PX4 SIH's 0.02-0.27
+        m/s, ArduCopter SITL's 0.02-0.03. The law then holds ``e = bias (c + h) / (c h)`` (10-19 cm on SIH's
+        circles; LQR's integral removes it), and the observers, which see the position, cannot help. So the
+        measured velocity keeps its fast part and loses its mean against the observers' velocity (a
+        complementary filter over ``velocity_bias_time_constant_s``); the drag laws see the same velocity."""
+        if self.bias_time_constant <= 0.0:
+            return st
+        k = min(1.0, dt / self.bias_time_constant)
+        bias = self._velocity_bias
+        for i, (axis, v) in enumerate(zip(self.axes, (st.vx, st.vy, st.vz), strict=True)):
+            bias[i] += k * (v - axis.observer.z2 - bias[i])
+        return replace(st, vx=st.vx - bias[0], vy=st.vy - bias[1], vz=st.vz - bias[2])
 
     def measure(self, t: float, st: VehicleState) -> None:
         """The measured state before ``update`` is handed a predicted one (``onboard/delay_predictor.py``):
@@ -323,6 +347,7 @@ class FtRasmcPosition:
         out.update({f"dist_{n}": a.observer.z3 for n, a in zip(self.AXES, self.axes)})
         out.update({f"observer_bw_{n}": a.observer.bandwidth for n, a in zip(self.AXES, self.axes)})
         out.update({f"delivery_gap_{n}": gap for n, gap in zip(self.AXES, self._gap)})
+        out.update({f"velocity_bias_{n}": bias for n, bias in zip(self.AXES, self._velocity_bias)})
         out.update({f"pos_noise_{n}_m": noise.estimate or 0.0 for n, noise in zip(self.AXES, self.noise)})  # 0: not yet
         return out
 
