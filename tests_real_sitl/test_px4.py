@@ -22,7 +22,8 @@ from tests_real_sitl.pilot import Pilot
 
 HOLDING = {"AUTO.LOITER", "POSCTL"}
 # SIH's own position estimate wanders: PX4's own position controller flew this circle at 0.96 / 0.53 m
-# max / RMS (docs/real-sitl-results.md), and one FT-RASMC flight varies from the next by 0.1-0.2 m.
+# max / RMS (docs/real-sitl-results.md). FT-RASMC flies it at 0.34-0.44 / 0.17-0.23 m since the response fit and
+# the velocity were fixed (2026-12-21); before, one flight varied from the next by 0.1-0.2 m, with the fit.
 CIRCLE_MAX_M, CIRCLE_RMS_M = 0.8, 0.45
 HOVER_MAX_M, HOVER_RMS_M = 0.6, 0.4  # PX4's own hover on SIH: 0.37 / 0.21 m
 # The paper's RASMC as printed rings on PX4's attitude loop (its bound only grows; docs/real-sitl-results.md):
