@@ -72,7 +72,8 @@ def evenly_spaced(t: np.ndarray, commanded: np.ndarray, measured: np.ndarray,
     comes early is not a step, so the next one is two periods on (on PX4 SIH 5-35 % of the first 2.5 s's
     steps went so). A fit that took them as evenly spaced saw time shortened by that share and found every
     SIH flight's 0.14 s lag + 0.10 s delay as 0.16-0.22 s; the circles fitted to 0.18 s or less rang into
-    the oscillation guard (docs/real-sitl-results.md). Evenly spaced samples (lockstep) come back as they are."""
+    the oscillation guard (docs/real-sitl-results.md). Evenly spaced samples (lockstep) come back as they are,
+    to rounding."""
     grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt + 1e-6)) + 1)
     held = np.searchsorted(t, grid + 1e-6 * dt, side="right") - 1
     interpolated = np.column_stack([np.interp(grid, t, measured[:, j]) for j in range(measured.shape[1])])
