@@ -66,7 +66,7 @@ controllers:
       # 0.044 at 2).
       delivery_gap_time_constant_s: 2.0
       # The measured velocity loses its mean against the observers' (docs/ft-rasmc.md Sec. 3, "a velocity that
-      # is not the position's derivative"): PX4 SIH's estimator reports one 0.05-0.2 m/s off in hover, and its
+      # is not the position's derivative"): PX4 SIH's estimator reports one 0.06-0.27 m/s off, and its
       # fitted circle flew 0.708 / 0.342 m without this, 0.355-0.396 / 0.194-0.205 with it (five flights). Over
       # the bridge (no such bias) 2 s moves the tables by a few millimetres either way.
       velocity_bias_time_constant_s: 2.0

@@ -10,7 +10,9 @@ mean error along its velocity (cm, + ahead of it), which tells a feed-forward th
 from one that arrives early (README, "The feed-forward, led"); the mean error per axis (cm, world frame:
 a steady error, README "The delivery gap"); with ``--sine``, the amplitude per axis of the error at that
 frequency (cm; a least-squares fit of a sine, a cosine and a constant), which on paper_helix's 1.5 Hz
-disturbance tells the loops' rejection apart. docs/real-sitl-results.md quotes it for real-SITL flights.
+disturbance tells the loops' rejection apart; and the logged velocity's mean against the logged position's
+derivative per axis (cm/s: the estimator's inconsistency, docs/ft-rasmc.md (5d)). docs/real-sitl-results.md
+quotes it for real-SITL flights.
 """
 
 from __future__ import annotations
@@ -27,18 +29,32 @@ def summary(path: str, after_s: float, until_s: float = math.inf, sine_hz: float
     steps = [s for s in read_flight_log(path).steps if not s.get("stopping") and after_s <= s["t"] < until_s]
     if not steps:
         return f"{path}: no control steps from {after_s:g} s"
-    errors = [math.dist(s["state"][:3], s["ref"][:3]) for s in steps]
-    rms = math.sqrt(sum(e * e for e in errors) / len(errors))
-    swing = [math.degrees(max(v) - min(v)) for v in ([s["state"][6] - s["cmd"][0] for s in steps],
-                                                      [s["state"][7] - s["cmd"][1] for s in steps])]
-    along = [((s["state"][0] - s["ref"][0]) * s["ref"][3] + (s["state"][1] - s["ref"][1]) * s["ref"][4])
-             / math.hypot(s["ref"][3], s["ref"][4]) for s in steps if math.hypot(s["ref"][3], s["ref"][4]) >= 0.5]
-    ahead = f"; along the reference's velocity {100.0 * sum(along) / len(along):+.1f} cm" if along else ""
-    error = np.array([[s["state"][i] - s["ref"][i] for i in range(3)] for s in steps])
+    t = np.array([s["t"] for s in steps])
+    state, ref = np.array([s["state"] for s in steps]), np.array([s["ref"] for s in steps])
+    error = state[:, :3] - ref[:, :3]
+    errors = np.linalg.norm(error, axis=1)
+    rms = math.sqrt(float(np.mean(errors * errors)))
+    cmd = np.array([s["cmd"][:2] for s in steps])
+    swing = np.degrees(np.ptp(state[:, 6:8] - cmd, axis=0))
+    speed = np.hypot(ref[:, 3], ref[:, 4])
+    moving = speed >= 0.5
+    along = (error[moving, 0] * ref[moving, 3] + error[moving, 1] * ref[moving, 4]) / speed[moving]
+    ahead = f"; along the reference's velocity {100.0 * along.mean():+.1f} cm" if len(along) else ""
     mean = "; mean error x, y, z " + ", ".join(f"{100.0 * m:+.1f}" for m in error.mean(axis=0)) + " cm"
-    return (f"{path}: from {after_s:g} s, position error max {max(errors):.3f} m, RMS {rms:.3f} m; attitude error "
+    return (f"{path}: from {after_s:g} s, position error max {errors.max():.3f} m, RMS {rms:.3f} m; attitude error "
             f"peak to peak roll {swing[0]:.1f} deg, pitch {swing[1]:.1f} deg{ahead}{mean}"
-            + (sine_amplitudes(np.array([s["t"] for s in steps]), error, sine_hz) if sine_hz else ""))
+            + velocity_inconsistency(t, state) + (sine_amplitudes(t, error, sine_hz) if sine_hz else ""))
+
+
+def velocity_inconsistency(t: np.ndarray, state: np.ndarray) -> str:
+    """How far the logged velocity is from the logged position's derivative, on average per axis: the
+    position's change over the span against the velocity's integral (docs/ft-rasmc.md (5d))."""
+    span = t[-1] - t[0]
+    if span <= 0.0:
+        return ""
+    mean_v = ((state[1:, 3:6] + state[:-1, 3:6]) * 0.5 * np.diff(t)[:, None]).sum(axis=0) / span
+    off = (state[-1, :3] - state[0, :3]) / span - mean_v
+    return "; velocity off the position's derivative x, y, z " + ", ".join(f"{100.0 * v:+.1f}" for v in off) + " cm/s"
 
 
 def sine_amplitudes(t: np.ndarray, error: np.ndarray, hz: float) -> str:

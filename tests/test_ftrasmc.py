@@ -48,7 +48,7 @@ def test_a_constant_disturbance_leaves_no_steady_error() -> None:
 
 
 def test_a_velocity_estimate_biased_against_its_position_leaves_no_steady_error() -> None:
-    """PX4 SIH's estimator reports a velocity that is not its position's derivative (0.02-0.27 m/s over 20 s).
+    """PX4 SIH's estimator reports a velocity that is not its position's derivative (0.06-0.27 m/s over 20 s).
     The law alone holds ``c e' + h (e' + c e) = 0`` with ``e' = -bias``, so ``e = bias (c + h) / (c h)``; the
     observers' velocity takes the bias out."""
     bias = (0.2, -0.2, 0.1)

@@ -245,7 +245,7 @@ class FtRasmcPosition:
         """``st`` with the slow part of its velocity taken from its position (through the observers).
 
         An autopilot's estimator can report a velocity that is not the derivative of the position it
-        reports (its GPS fusion moves the position without the velocity): over 20 s, PX4 SIH's 0.02-0.27
+        reports (its GPS fusion moves the position without the velocity): over 20 s, PX4 SIH's 0.06-0.27
         m/s, ArduCopter SITL's 0.02-0.03. The law then holds ``e = bias (c + h) / (c h)`` (10-19 cm on SIH's
         circles; LQR's integral removes it), and the observers, which see the position, cannot help. So the
         measured velocity keeps its fast part and loses its mean against the observers' velocity (a
