@@ -31,6 +31,11 @@ def _command_line(argv: Sequence[str]) -> str:
     return "rasmc-offboard " + " ".join(shlex.quote(a) for a in argv)
 
 
+def _ms(value: float | None) -> str:
+    """A latency for the summary line: to the microsecond, or ``n/a`` where none was measured."""
+    return f"{value:.3f} ms" if isinstance(value, int | float) else "n/a"
+
+
 def _write_json(path: str | None, data: Any) -> None:
     if path:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -185,7 +190,7 @@ def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
         print(metrics_table([result]))
     link, final = result["link"], result["vehicle_final"]
     print(f"link: {link['telemetry_received']} telemetry in, {link['setpoints_sent']} setpoints out, "
-          f"latency p50 {link['latency_ms']['p50']} ms p99 {link['latency_ms']['p99']} ms; "
+          f"latency p50 {_ms(link['latency_ms']['p50'])} p99 {_ms(link['latency_ms']['p99'])}; "
           f"outcome {result['outcome']['reason']}; vehicle {final['mode']} armed={final['armed']} "
           f"landed={final['landed']} crashed={final['crashed']}; exit {code}")
     _write_json(args.json, _clean(result))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -264,10 +265,13 @@ def test_two_flights_started_together_into_one_directory_keep_separate_logs(tmp_
     runs = [subprocess.Popen([sys.executable, "-m", "rasmc_offboard.cli", "sitl", "--scenario", str(scenario),
                               "--config", CONFIG, "--controller", controller, "--instance", str(instance),
                               "--out", str(tmp_path), "-q", "--json", str(tmp_path / f"{controller}.json")],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
             for controller, instance in (("lqr", 14), ("pid", 15))]
     for run in runs:
-        assert run.wait(timeout=120) == exit_codes.DONE, run.stderr.read() if run.stderr else ""
+        out, err = run.communicate(timeout=120)
+        assert run.returncode == exit_codes.DONE, err
+        # the summary line's latencies to the microsecond (they were printed as raw floats)
+        assert re.search(r"latency p50 \d+\.\d{3} ms p99 \d+\.\d{3} ms; outcome done;", out), out
     logs = sorted((tmp_path / "logs").glob("*.jsonl"))
     assert len(logs) == 2
     controllers = sorted(read_flight_log(log).header["controller"] for log in logs)
