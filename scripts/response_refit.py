@@ -6,7 +6,9 @@ Per log: the response the node identified (its ``attitude_response`` event); how
 first ``RESPONSE_FIT_S`` were position steps under the rule before 2026-12-21 (a step once the period less
 0.5 ms had passed); and ``attitude_response.fit`` on those steps once as the node then took them (as if
 evenly spaced) and once as it takes them now (on an even grid). docs/real-sitl-results.md, "The response
-fit's spacing and SIH's velocity, flown", quotes it for the seventh sitting's PX4 SIH flights.
+fit's spacing and SIH's velocity, flown", quotes it for the seventh sitting's PX4 SIH flights. Each fit
+also says what share of the measured tilt's variation it explains, and whether the node believes it
+(``attitude_response.MIN_EXPLAINED``).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import argparse
 
 import numpy as np
 
-from rasmc_offboard.onboard.attitude_response import fit
+from rasmc_offboard.onboard.attitude_response import believable, fit
 from rasmc_offboard.onboard.control_tick import RESPONSE_FIT_S
 from rasmc_offboard.onboard.flight_log import read_flight_log
 
@@ -24,7 +26,7 @@ OLD_MARGIN_S = 0.0005  # the rule before 2026-12-21: a step once the period less
 
 def refit(path: str, period_s: float) -> str:
     log = read_flight_log(path)
-    node = [e for e in log.events if e["event"] == "attitude_response" and "lag_s" in e]
+    node = [e for e in log.events if e["event"] == "attitude_response"]
     rows, last = [], None
     for s in log.steps:
         if last is None or s["t"] - last >= period_s - OLD_MARGIN_S:
@@ -41,9 +43,17 @@ def refit(path: str, period_s: float) -> str:
     gridded = fit(data[:, 0], data[:, 1:3], data[:, 3:5])
 
     def shown(r) -> str:
-        return f"{r.lag_s:.2f} + {r.delay_s:.3f} s" if r is not None else "none (too little excitation)"
+        if r is None:
+            return "none (too few samples, or nothing commanded)"
+        belief = "" if believable(r) else ", not believed"
+        return f"{r.lag_s:.2f} + {r.delay_s:.3f} s ({r.explained:.0%} explained{belief})"
 
-    shown_node = f"{node[0]['lag_s']:.2f} + {node[0]['delay_s']:.3f} s" if node else "none"
+    shown_node = "none"
+    if node and "lag_s" in node[0]:
+        shown_node = f"{node[0]['lag_s']:.2f} + {node[0]['delay_s']:.3f} s"
+        shown_node += " (not believed)" if node[0].get("fitted") is False else ""
+    elif node:
+        shown_node = f"none ({node[0].get('why', '')})"
     return (f"{path}: the node identified {shown_node}; {len(data)} of {ticks} ticks were steps; fitted as evenly "
             f"spaced {shown(as_even)}, on an even grid {shown(gridded)}")
 

@@ -49,6 +49,10 @@ def test_observer_controllers_fly_a_motor_fault_on_attitude_setpoints_without_a_
     # FT-RASMC on PX4: max 0.235-0.251 m, RMS 0.080-0.086 m in 7 of 8 sensor-noise seeds (0.15 / 0.04 in
     # one), the code before this bound's change alike; the 0.2 / 0.06 it had held only for the default seed.
     assert fault["pos_err_max_m"] < 0.3 and fault["pos_err_rms_m"] < 0.1, fault
+    # a hover's commands are small, but they are enough to identify the response with (attitude_response.py:
+    # ``MIN_EXPLAINED``): until 2026-12-22 FT-RASMC's flights here kept the slow guess from the parameters
+    fits = [e for e in result["events"] if e["event"] == "position_loop_fit"]
+    assert fits[-1]["source"] == "identified in flight", fits
     steps = [s for s in read_flight_log(result["log"]).steps if s["t"] is not None and 12.0 <= s["t"] <= 20.0]
     for axis in (6, 7):  # the vehicle's own roll and pitch, after the fault's transient
         swing = max(s["state"][axis] for s in steps) - min(s["state"][axis] for s in steps)

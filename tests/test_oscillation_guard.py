@@ -33,6 +33,41 @@ def test_slow_or_small_tilts_and_noisy_transients_do_not() -> None:
     assert fly(OscillationGuard(0.35, 0.4, 4.0), transient, noise=0.03) is None
 
 
+def _lagged(commanded, dt: float, lag: float, delay: float):
+    import numpy as np
+
+    measured = np.zeros_like(commanded)
+    d = round(delay / dt)
+    for k in range(1, len(commanded)):
+        measured[k] = measured[k - 1] + dt / (lag + dt) * (commanded[max(k - 1 - d, 0)] - measured[k - 1])
+    return measured
+
+
+def test_a_fit_is_believed_by_what_it_explains_not_by_the_size_of_the_commands() -> None:
+    """Real ArduCopter's hover commands vary 3-5 mrad and fit its response well; the node's gate was a 0.01 rad
+    standard deviation of the commands, so it flew those flights, and the bridge's F450 hovers of the quieter
+    controllers, on the slow guess from parameters. Pooling roll and pitch also counted a trim as excitation."""
+    import numpy as np
+
+    from rasmc_offboard.onboard.attitude_response import believable, fit
+
+    dt, lag, delay = 0.02, 0.14, 0.10
+    t = np.arange(0.0, 2.5, dt)
+    rng = np.random.default_rng(1)
+    small = np.column_stack([0.004 * np.sin(2.3 * t), 0.003 * np.sin(3.7 * t + 1.0)])  # a quiet hover's
+    quiet = fit(t, small, _lagged(small, dt, lag, delay) + rng.normal(0.0, 0.0002, small.shape))
+    assert believable(quiet) and quiet is not None
+    assert quiet.effective_s == pytest.approx(lag + delay, abs=0.021) and quiet.explained > 0.9
+
+    # commands that jump every step: the 3 mrad of tilt they move lies under 6 mrad of sensor noise
+    jumpy = rng.normal(0.0, 0.01, (len(t), 2))
+    noisy = fit(t, jumpy, _lagged(jumpy, dt, lag, delay) + rng.normal(0.0, 0.006, jumpy.shape))
+    assert noisy is not None and noisy.explained < 0.25 and not believable(noisy)
+
+    trim = np.column_stack([np.full_like(t, 0.05), np.zeros_like(t)]) + rng.normal(0.0, 1e-4, (len(t), 2))
+    assert fit(t, trim, _lagged(trim, dt, lag, delay)) is None  # a held roll of 0.05 rad: nothing to learn
+
+
 def test_attitude_response_fit_recovers_lag_and_delay() -> None:
     import numpy as np
 

@@ -20,6 +20,16 @@ import numpy as np
 LAG_GRID_S = np.arange(0.02, 0.52, 0.02)
 MAX_DELAY_S = 0.2
 WARN_ABOVE_S = 0.1  # an attitude response slower than this lags the position loop noticeably
+# What a fit must have to be believed. Not the size of the commands (until 2026-12-22 their standard deviation,
+# at least 0.01 rad): real ArduCopter's hover commands vary 3-5 mrad and fit 0.14 + 0.02 s with 98-99 % of
+# the measured variation explained, while on the bridge's F450 hover (3 mrad of attitude noise) whether a
+# controller's commands crossed 0.01 decided whether it flew on the identified response or on the slow guess
+# (FT-RASMC and LQR did not, ADRC did). The share of the measured variation the fit explains decides instead:
+# real SIH and ArduCopter flights 0.96-1.00, the bridge's F450 hover 0.34-0.80 with the sums 0.24-0.26 s (the
+# bridge's PX4 answers 0.24 s), PID's commands there, which vary 4x more than the tilt they move, 0.13 (and
+# 0.34 s: wrong). ``python scripts/response_refit.py LOG`` prints it for a log.
+MIN_EXPLAINED = 0.25
+MIN_COMMAND_VARIATION_RAD = 0.001  # below it nothing was commanded (the share above would be noise's)
 
 
 @dataclass(frozen=True)
@@ -30,22 +40,33 @@ class AttitudeResponse:
     delay_s: float
     fit_rms_rad: float | None = None  # None: a guess from parameters, not fitted
     source: str = "parameters"
+    explained: float | None = None  # the share of the measured tilt's variation the fit explains
 
     @property
     def effective_s(self) -> float:
         return self.lag_s + self.delay_s
 
 
+def variation(x: np.ndarray) -> float:
+    """The RMS over columns of each column's standard deviation: a constant trim (a roll held against a
+    wind) is not excitation, as it was when the columns were pooled."""
+    return float(np.sqrt(np.mean(np.var(x, axis=0))))
+
+
 def fit(t: np.ndarray, commanded: np.ndarray, measured: np.ndarray) -> AttitudeResponse | None:
-    """Least-squares lag and delay from samples (rows: time; columns: roll, pitch), or None if unexcited.
+    """Least-squares lag and delay from samples (rows: time; columns: roll, pitch), with the share of the
+    measured variation it explains; None with too few samples or nothing commanded.
 
     The samples need not be evenly spaced; they are put on an even grid first (``evenly_spaced``)."""
-    if len(t) < 50 or float(np.std(commanded)) < 0.01:
+    if len(t) < 50 or variation(commanded) < MIN_COMMAND_VARIATION_RAD:
         return None
     dt = float(np.median(np.diff(t)))
     if not dt > 0.0:
         return None
     t, commanded, measured = evenly_spaced(t, commanded, measured, dt)
+    spread = variation(measured)
+    if not spread > 0.0:
+        return None
     # Every candidate lag at once (one row each), so the fit costs a few milliseconds of the control loop.
     alphas = (dt / (LAG_GRID_S + dt))[:, None]
     y = np.empty((len(LAG_GRID_S), *commanded.shape))
@@ -60,7 +81,12 @@ def fit(t: np.ndarray, commanded: np.ndarray, measured: np.ndarray) -> AttitudeR
         if best is None or errors[i] < best[0]:
             best = (float(errors[i]), float(LAG_GRID_S[i]), d)
     assert best is not None
-    return AttitudeResponse(best[1], best[2] * dt, best[0], "fitted")
+    return AttitudeResponse(best[1], best[2] * dt, best[0], "fitted", 1.0 - (best[0] / spread) ** 2)
+
+
+def believable(response: AttitudeResponse | None) -> bool:
+    """A fit explaining at least ``MIN_EXPLAINED`` of the measured variation (``MIN_EXPLAINED``'s comment)."""
+    return response is not None and response.explained is not None and response.explained >= MIN_EXPLAINED
 
 
 def evenly_spaced(t: np.ndarray, commanded: np.ndarray, measured: np.ndarray,

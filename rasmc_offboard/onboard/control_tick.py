@@ -24,7 +24,7 @@ from rasmc_offboard.core.profile import Profile
 from rasmc_offboard.core.scenario import Scenario
 from rasmc_offboard.core.trajectories import make_trajectory
 from rasmc_offboard.core.types import AttitudeTarget, BodyTorques, Reference, VehicleState
-from rasmc_offboard.onboard.attitude_response import fit, slow_response_warning
+from rasmc_offboard.onboard.attitude_response import MIN_EXPLAINED, believable, fit, slow_response_warning
 from rasmc_offboard.onboard.delay_predictor import DelayPredictor
 from rasmc_offboard.onboard.flight_log import FlightLog
 from rasmc_offboard.onboard.hover_thrust import HoverThrustEstimator
@@ -331,14 +331,21 @@ class ControlTick:
         data = np.array(self.response_samples)
         self.response_samples = None
         fitted = fit(data[:, 0], data[:, 1:3], data[:, 3:5])
-        self.log.event("attitude_response", tau, **({"lag_s": fitted.lag_s, "delay_s": fitted.delay_s,
-                                                     "fit_rms_rad": fitted.fit_rms_rad} if fitted else
-                                                    {"fitted": False, "why": "too little excitation"}))
-        warning = slow_response_warning(fitted) if fitted is not None else None
+        if fitted is None:
+            self.log.event("attitude_response", tau, fitted=False, why="too few samples, or nothing commanded")
+            return
+        found = {"lag_s": fitted.lag_s, "delay_s": fitted.delay_s, "fit_rms_rad": fitted.fit_rms_rad,
+                 "explained": fitted.explained}
+        if not believable(fitted):
+            self.log.event("attitude_response", tau, fitted=False, **found,
+                           why=f"the fit explains {fitted.explained:.0%} of the measured tilt's variation "
+                               f"(at least {MIN_EXPLAINED:.0%} wanted): noise, not the response")
+            return
+        self.log.event("attitude_response", tau, **found)
+        warning = slow_response_warning(fitted)
         if warning:
             self.log.event("warning", None, what=warning)
-        if fitted is not None:
-            self.fit_position_loop(tau, fitted.effective_s, "identified in flight")
+        self.fit_position_loop(tau, fitted.effective_s, "identified in flight")
 
     def _leads(self) -> bool:
         """Whether ``_led`` leads: ``node.feedforward_lead``, its "auto" by autopilot (``FEEDFORWARD_LEAD_AUTO``)."""
