@@ -26,9 +26,13 @@ from rasmc_offboard.onboard.flight_log import read_flight_log
 SETTLE_S = 0.5  # left out after the disturbance's onset, so the window holds the steady response
 
 
-def phasor(t: np.ndarray, x: np.ndarray, hz: float) -> complex:
-    """The complex amplitude of ``x`` at ``hz`` (one bin of a Fourier transform, mean removed)."""
-    return complex(2.0 * np.mean((x - x.mean()) * np.exp(-2j * math.pi * hz * t)))
+def phasor(t: np.ndarray, x: np.ndarray, hz: float) -> np.ndarray:
+    """The complex amplitude ``a`` of ``x`` (a column per axis) at ``hz``: ``x ~ Re(a exp(-i w t))`` plus a
+    constant, least squares (a window of non-whole periods does not leak into it as one Fourier bin would)."""
+    w = 2.0 * math.pi * hz
+    basis = np.column_stack([np.cos(w * t), np.sin(w * t), np.ones_like(t)])
+    coeffs, *_ = np.linalg.lstsq(basis, x, rcond=None)
+    return coeffs[0] - 1j * coeffs[1]
 
 
 def shown(z: complex) -> str:
@@ -90,17 +94,19 @@ def analyse(path: str, hz: float | None = None, start: float | None = None, end:
     state = np.array([s["state"] for s in steps])
     ref = np.array([s["ref"] for s in steps])
     cmd = np.array([s["cmd"] for s in steps])
-    response = {n: phasor(t, state[:, 6 + i], hz) / phasor(t, cmd[:, i], hz) for i, n in enumerate(("roll", "pitch"))}
+    tilt = phasor(t, state[:, 6:8], hz) / phasor(t, cmd[:, :2], hz)
+    response = {"roll": complex(tilt[0]), "pitch": complex(tilt[1])}
     mean_response = sum(response.values()) / 2.0
-    error, estimate, residual = {}, {}, {}
-    for i, axis in enumerate(("x", "y")):
-        error[axis] = abs(phasor(t, ref[:, i] - state[:, i], hz))
-        key = f"dist_{axis}"
-        estimate[axis] = residual[axis] = None
-        if disturbance is not None and axis in disturbance.axes and key in steps[0]["estimates"]:
-            injected = np.array([disturbance.signal.at(v) for v in t])
-            estimate[axis] = phasor(t, np.array([s["estimates"][key] for s in steps]), hz) / phasor(t, injected, hz)
-            residual[axis] = abs(1.0 - estimate[axis] * mean_response)
+    error = dict(zip(("x", "y"), map(float, np.abs(phasor(t, ref[:, :2] - state[:, :2], hz))), strict=True))
+    estimate: dict[str, complex | None] = {"x": None, "y": None}
+    residual: dict[str, float | None] = {"x": None, "y": None}
+    if disturbance is not None:
+        injected = complex(phasor(t, np.array([disturbance.signal.at(v) for v in t]), hz))
+        for axis in estimate:
+            key = f"dist_{axis}"
+            if axis in disturbance.axes and key in steps[0]["estimates"]:
+                estimate[axis] = complex(phasor(t, np.array([s["estimates"][key] for s in steps]), hz)) / injected
+                residual[axis] = abs(1.0 - estimate[axis] * mean_response)
     return HarmonicResponse(path, hz, (start, end), len(steps), response, error, estimate, residual)
 
 

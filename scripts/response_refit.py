@@ -8,7 +8,8 @@ first ``RESPONSE_FIT_S`` were position steps under the rule before 2026-12-21 (a
 evenly spaced) and once as it takes them now (on an even grid). docs/real-sitl-results.md, "The response
 fit's spacing and SIH's velocity, flown", quotes it for the seventh sitting's PX4 SIH flights. Each fit
 also says what share of the measured tilt's variation it explains, and whether the node believes it
-(``attitude_response.MIN_EXPLAINED``).
+(``attitude_response.MIN_EXPLAINED``); the line says how much the commands varied, per axis and pooled (the
+gate before 2026-12-22: 0.01 rad pooled).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import argparse
 
 import numpy as np
 
-from rasmc_offboard.onboard.attitude_response import believable, fit
+from rasmc_offboard.onboard.attitude_response import believable, fit, variation
 from rasmc_offboard.onboard.control_tick import RESPONSE_FIT_S
 from rasmc_offboard.onboard.flight_log import read_flight_log
 
@@ -54,8 +55,10 @@ def refit(path: str, period_s: float) -> str:
         shown_node += " (not believed)" if node[0].get("fitted") is False else ""
     elif node:
         shown_node = f"none ({node[0].get('why', '')})"
-    return (f"{path}: the node identified {shown_node}; {len(data)} of {ticks} ticks were steps; fitted as evenly "
-            f"spaced {shown(as_even)}, on an even grid {shown(gridded)}")
+    commanded = data[:, 1:3]
+    return (f"{path}: the node identified {shown_node}; {len(data)} of {ticks} ticks were steps; commands varied "
+            f"{1000.0 * variation(commanded):.1f} mrad per axis ({1000.0 * float(np.std(commanded)):.1f} pooled, the "
+            f"gate before 2026-12-22); fitted as evenly spaced {shown(as_even)}, on an even grid {shown(gridded)}")
 
 
 def main() -> None:

@@ -21,6 +21,7 @@ import argparse
 import math
 
 import numpy as np
+from harmonic_response import phasor  # this folder, on the path when run as a script
 
 from rasmc_offboard.onboard.flight_log import read_flight_log
 
@@ -58,10 +59,7 @@ def velocity_inconsistency(t: np.ndarray, state: np.ndarray) -> str:
 
 
 def sine_amplitudes(t: np.ndarray, error: np.ndarray, hz: float) -> str:
-    w = 2.0 * math.pi * hz
-    basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
-    coeffs, *_ = np.linalg.lstsq(basis, error, rcond=None)
-    amplitude = np.hypot(coeffs[0], coeffs[1])
+    amplitude = np.abs(phasor(t, error, hz))
     return f"; at {hz:g} Hz amplitude x, y, z " + ", ".join(f"{100.0 * a:.1f}" for a in amplitude) + " cm"
 
 

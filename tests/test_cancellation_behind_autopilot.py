@@ -48,9 +48,9 @@ def test_the_cancellation_through_the_autopilots_lag_adds_to_the_fast_disturbanc
 
     harmonic = harmonic_response.analyse(shipped["log"])
     assert harmonic.hz == 1.5 and harmonic.window_s == (5.5, 10.0)
-    for axis, response in harmonic.response.items():  # measured -83 to -90 degrees
+    for axis, response in harmonic.response.items():  # measured -81 to -89 degrees
         assert math.degrees(cmath.phase(response)) < -60.0, (axis, response)
-    for axis, residual in harmonic.residual.items():  # measured 1.36-1.38
+    for axis, residual in harmonic.residual.items():  # measured 1.36-1.39
         assert residual is not None and residual > 1.2, (axis, residual)
     without = harmonic_response.analyse(ablated["log"])
     assert all(abs(e) < 0.05 for e in without.estimate.values() if e is not None)  # the ablation cancels nothing

@@ -34,6 +34,7 @@ def test_slow_or_small_tilts_and_noisy_transients_do_not() -> None:
 
 
 def _lagged(commanded, dt: float, lag: float, delay: float):
+    """``commanded`` (rows: time) through a first-order ``lag`` behind a pure ``delay``, from rest."""
     import numpy as np
 
     measured = np.zeros_like(commanded)
@@ -77,12 +78,7 @@ def test_attitude_response_fit_recovers_lag_and_delay() -> None:
     t = np.arange(0.0, 6.0, dt)
     rng = np.random.default_rng(0)
     commanded = np.column_stack([0.1 * np.sin(2.0 * t) + 0.05 * np.sign(np.sin(5.0 * t)), 0.05 * np.sin(3.1 * t)])
-    measured = np.zeros_like(commanded)
-    d = round(delay / dt)
-    for k in range(1, len(t)):
-        u = commanded[max(k - 1 - d, 0)]
-        measured[k] = measured[k - 1] + dt / (lag + dt) * (u - measured[k - 1])
-    measured += rng.normal(0.0, 0.002, measured.shape)
+    measured = _lagged(commanded, dt, lag, delay) + rng.normal(0.0, 0.002, commanded.shape)
     response = fit(t, commanded, measured)
     assert response is not None and response.source == "fitted"
     assert response.lag_s == pytest.approx(lag, abs=0.021) and response.delay_s == pytest.approx(delay, abs=0.021)
@@ -94,10 +90,7 @@ def test_attitude_response_fit_recovers_lag_and_delay() -> None:
     late[:2] = False
     kept = np.flatnonzero(~late)
     held = np.maximum.accumulate(np.where(late, 0, np.arange(len(t))))
-    measured = np.zeros_like(commanded)
-    for k in range(1, len(t)):
-        u = commanded[held[max(k - 1 - d, 0)]]
-        measured[k] = measured[k - 1] + dt / (lag + dt) * (u - measured[k - 1])
+    measured = _lagged(commanded[held], dt, lag, delay)
     response = fit(t[kept], commanded[kept], measured[kept])
     assert response is not None
     assert response.effective_s == pytest.approx(lag + delay, abs=0.021)
