@@ -192,7 +192,9 @@ def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
     print(f"link: {link['telemetry_received']} telemetry in, {link['setpoints_sent']} setpoints out, "
           f"latency p50 {_ms(link['latency_ms']['p50'])} p99 {_ms(link['latency_ms']['p99'])}; "
           f"outcome {result['outcome']['reason']}; vehicle {final['mode']} armed={final['armed']} "
-          f"landed={final['landed']} crashed={final['crashed']}; exit {code}")
+          f"landed={final['landed']} crashed={final['crashed']}; exit {code}"
+          + (f"; flight log stopped ({result['logs']['flight_log_error']}): the metrics cover its start only"
+             if result["logs"].get("flight_log_error") else ""))
     _write_json(args.json, _clean(result))
     if args.out and result.get("phases"):
         from rasmc_offboard.lab.figures import write_figures

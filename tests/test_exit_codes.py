@@ -7,6 +7,7 @@ the other suites share 1-39 (and N and N+40 share a port), the bench takes 290-2
 from __future__ import annotations
 
 import json
+import resource
 import signal
 import subprocess
 import sys
@@ -53,6 +54,18 @@ def test_a_link_that_cannot_open_is_one_line_and_exit_1(tmp_path: Path, url: str
     one_line_error(result, said)
     assert result.stdout == ""
     assert not list(tmp_path.glob("*.jsonl"))  # no flight, no (empty) flight log left behind
+
+
+def test_a_flight_log_that_cannot_be_written_is_refused_before_the_link_opens(tmp_path: Path) -> None:
+    """A full disk at the start (a file-size limit below the header's size): no flight without a record."""
+    def full_disk() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (64, 64))
+
+    result = subprocess.run([*CLI, "fly", "--connect", "udpin://127.0.0.1:14540", "--config", "f450", "--log-dir",
+                             str(tmp_path)], capture_output=True, text=True, timeout=60, preexec_fn=full_disk)
+    assert result.returncode == exit_codes.REFUSED
+    one_line_error(result, f"--log-dir {tmp_path}: cannot write the flight log: File too large")
+    assert list(tmp_path.iterdir()) == []  # neither a cut header nor a tlog left behind
 
 
 def test_report_on_a_missing_file_or_a_file_that_is_not_a_flight_log(tmp_path: Path) -> None:

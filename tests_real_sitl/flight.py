@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import resource
 import selectors
 import signal
 import socket
@@ -42,14 +43,18 @@ class Node:
     """``rasmc-offboard fly`` in a subprocess; its stdout summary and its JSONL flight log."""
 
     def __init__(self, tmp: Path, url: str, autopilot: str, scenario_path: Path, *extra: str,
-                 controller: str = "rasmc") -> None:
+                 controller: str = "rasmc", max_file_bytes: int | None = None) -> None:
+        """``max_file_bytes``: a file-size limit on the node's process, a full disk as its writes see one."""
         self.log_dir = tmp / "node-logs"
         self.args = [str(NODE), "fly", "--connect", url, "--config", "f450", "--autopilot", autopilot,
                      "--scenario", str(scenario_path), "--controller", controller, "--log-dir", str(self.log_dir),
                      *extra]
         self.out_path = tmp / "node.out"
         self.err_path = tmp / "node.err"
-        self.proc = subprocess.Popen(self.args, stdout=self.out_path.open("w"), stderr=self.err_path.open("w"))
+        limit = None if max_file_bytes is None else (
+            lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (max_file_bytes, max_file_bytes)))
+        self.proc = subprocess.Popen(self.args, stdout=self.out_path.open("w"), stderr=self.err_path.open("w"),
+                                     preexec_fn=limit)
         self.started = time.monotonic()
 
     def wait(self, timeout_s: float) -> int:

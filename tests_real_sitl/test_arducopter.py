@@ -121,6 +121,28 @@ def test_sigterm_hands_back_and_exits_cleanly(arducopter, tmp_path: Path) -> Non
         node.stop()
 
 
+def test_a_full_disk_stops_the_flight_log_not_the_flight(arducopter, tmp_path: Path) -> None:
+    """Field mode with the node's files stopped at 150 kB, a few seconds into control: it flies the hover to
+    its end and hands back to a holding vehicle, and says the record is incomplete (exit 1)."""
+    sitl, pilot = arducopter
+    pilot.take_off(START_HEIGHT_M)
+    node = Node(tmp_path, sitl.node_url, "ardupilot", scenario(tmp_path, "ac_full_disk", "hover", 15.0),
+                controller="ftrasmc", max_file_bytes=150_000)
+    try:
+        time.sleep(3.0)
+        pilot.set_mode("GUIDED_NOGPS")
+        code = node.wait(60.0)
+        summary = node.summary
+        assert code == exit_codes.ERROR, summary
+        assert summary["outcome"]["reason"] == "done" and not summary["failsafe"]["triggered"], summary
+        assert summary["logs"]["flight_log_error"] == "File too large", summary["logs"]
+        assert summary["logs"]["flight_log_rows_lost"] > 100, summary["logs"]
+        assert "stopped at row" in node.err_path.read_text()
+        assert_handed_back_holding(pilot, node)
+    finally:
+        node.stop()
+
+
 def fly_auto(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str, duration_s: float = 20.0) -> Node:
     """``fly --auto``: the node arms, takes off, flies, lands and disarms; the pilot only watches."""
     pilot.wait("EKF using GPS", lambda: any("using GPS" in t for t in pilot.statustext), 120.0)

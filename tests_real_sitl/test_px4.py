@@ -186,6 +186,28 @@ def test_auto_flies_at_the_scenario_height(px4, tmp_path: Path, kind: str) -> No
         node.stop()
 
 
+def test_a_full_disk_stops_the_flight_log_not_the_flight(px4, tmp_path: Path) -> None:
+    """The node's files stop at 150 kB, a few seconds into control: it flies on, lands, disarms, and says
+    the record is incomplete (exit 1; tests/test_node_survives_its_own_faults.py against the bridge)."""
+    sitl, pilot = px4
+    pilot.wait("local position", lambda: pilot.position is not None, 60.0)
+    time.sleep(10.0)  # ready to arm about 15 s after boot
+    node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, "px4_full_disk", "hover", 20.0), "--auto",
+                controller=CONTROLLER, max_file_bytes=150_000)
+    try:
+        code = node.wait(140.0)
+        summary = node.summary
+        assert code == exit_codes.ERROR, summary
+        assert summary["outcome"]["reason"] == "done" and not summary["failsafe"]["triggered"], summary
+        assert summary["logs"]["flight_log_error"] == "File too large", summary["logs"]
+        assert summary["logs"]["flight_log_rows_lost"] > 100, summary["logs"]
+        assert "stopped at row" in node.err_path.read_text()
+        assert node.steps(), "the log keeps what reached it"
+        pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
+    finally:
+        node.stop()
+
+
 @pytest.mark.parametrize("controller", ["lqr", "ftrasmc"])
 def test_auto_circle_with_the_position_loop_fitted_to_px4s_attitude_response(px4, tmp_path: Path,
                                                                               controller: str) -> None:

@@ -11,7 +11,8 @@ from __future__ import annotations
 import signal
 
 DONE = 0  # the scenario was flown and the vehicle handed back (landed and disarmed with --auto)
-ERROR = 1  # the flight could not go ahead or broke off: no vehicle, link failure, a command refused, a bug
+ERROR = 1  # the flight could not go ahead or broke off: no vehicle, link failure, a command refused, a bug;
+# or it was flown but its flight log stopped (a full disk): the record is incomplete
 REFUSED = 2  # bad input or refused as configured (option, config, fault plan): not worth a restart
 FAILSAFE = 3  # the node's failsafe ended the flight (telemetry loss, geofence, tracking error, aborted fault plan)
 OVERRIDE = 4  # the pilot took the vehicle (the mode left OFFBOARD without the node asking)
@@ -20,7 +21,7 @@ SIGNAL_BASE = 128  # + the signal's number
 
 BY_REASON = {"done": DONE, "error": ERROR, "refused": REFUSED, "failsafe": FAILSAFE, "override": OVERRIDE}
 
-HELP = ("exit codes: 0 done, 1 error (no vehicle, link, refused command), 2 refused or bad input, "
+HELP = ("exit codes: 0 done, 1 error (no vehicle, link, refused command, flight log stopped), 2 refused or bad input, "
         "3 failsafe, 4 pilot override, 5 crashed (sitl), 128+N signal N (130 SIGINT, 143 SIGTERM)")
 
 

@@ -6,12 +6,18 @@ Rows are written to the OS (not just Python's buffer) whenever ``flush_interval_
 passed since the last flush, so a killed process loses at most that much; an ``fsync`` every
 ``fsync_interval_s`` bounds what a power cut can take.
 
+A log that cannot be written (a full SD card, a file-size limit) stops, as PX4's logger does, and
+never stops the flight: the first failed write closes the file (what reached it stays readable; a
+cut last line is noted by the reader), ``error`` says why, later rows are counted in ``rows_lost``.
+The node reports it at the end of the flight (``fly``: exit 1, the one-line reason).
+
 Line kinds: one ``header`` (what was flown: scenario, controller, profile, phases), then
 ``step`` rows (every control step) and ``event`` rows (state transitions, failsafes, faults).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -48,17 +54,26 @@ class FlightLog:
         self._fsync_interval = fsync_interval_s
         self._last_flush = self._last_fsync = clock()
         self.rows = 0
+        self.error: str | None = None  # why the log stopped (the file holds at most ``rows`` rows then)
+        self.rows_lost = 0  # rows offered after it stopped
         self._write({"kind": "header", "format": FORMAT_VERSION, "wall_time_unix": time.time(), **header})
         self.flush(sync=True)
 
     def _write(self, row: dict[str, Any]) -> None:
         if self._file is None:
+            if self.error is not None:
+                self.rows_lost += 1
             return
         try:
             line = json.dumps(row, separators=(",", ":"), allow_nan=False)
         except ValueError:  # a NaN or inf somewhere: JSON has none, write null (rare, so checked only then)
             line = json.dumps(_finite_or_none(row), separators=(",", ":"))
-        self._file.write(line + "\n")
+        try:
+            self._file.write(line + "\n")
+        except OSError as exc:
+            self._fail(exc)
+            self.rows_lost += 1
+            return
         self.rows += 1
         now = self._clock()
         if now - self._last_flush >= self._flush_interval:
@@ -75,17 +90,29 @@ class FlightLog:
     def flush(self, sync: bool = False) -> None:
         if self._file is None:
             return
-        self._file.flush()
+        try:
+            self._file.flush()
+            if sync:
+                os.fsync(self._file.fileno())
+        except OSError as exc:
+            self._fail(exc)
+            return
         self._last_flush = self._clock()
         if sync:
-            os.fsync(self._file.fileno())
             self._last_fsync = self._last_flush
 
     def close(self) -> None:
+        self.flush(sync=True)
         if self._file is not None:
-            self.flush(sync=True)
             self._file.close()
             self._file = None
+
+    def _fail(self, exc: OSError) -> None:
+        """Stop writing: a full disk must not take the flight down with its record."""
+        self.error = exc.strerror or str(exc)
+        file, self._file = self._file, None
+        with contextlib.suppress(OSError):  # its buffer is flushed once more, and fails the same way
+            file.close()  # type: ignore[union-attr]
 
 
 @dataclass

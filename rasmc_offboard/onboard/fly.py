@@ -77,7 +77,8 @@ def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
         "pilot_override": {"detected": node.supervisor.override_detected, "t_s": node.supervisor.override_t_s},
         "hover_thrust": {"final": node.hover.hover, "updates": node.hover.updates},
         "fault_plan": [r.__dict__ for r in node.faults.records] if node.faults is not None else None,
-        "logs": {"flight_log": str(flight_log), "tlog": str(tlog)},
+        "logs": {"flight_log": str(flight_log), "tlog": str(tlog), "flight_log_error": node.log.error,
+                 "flight_log_rows_lost": node.log.rows_lost, "tlog_frames_lost": node.link.stats.tlog_lost},
         "mean_latency_ms": statistics.fmean(stats.latency_s) * 1000.0 if stats.latency_s else None,
     }
 
@@ -108,7 +109,10 @@ def status_text(node: OffboardNode, since: float) -> tuple[str, tuple[Any, ...]]
         problem = f"ended: {node.outcome.reason} {node.outcome.detail}".rstrip()
     if problem:
         parts.append(problem)
-    return " | ".join(parts), (node.phase, status.mode, status.armed, stats.frames_in > 0, said, problem)
+    if node.log.error is not None:
+        parts.append(f"flight log stopped: {node.log.error}")
+    return " | ".join(parts), (node.phase, status.mode, status.armed, stats.frames_in > 0, said, problem,
+                               node.log.error)
 
 
 async def _show_status(node: OffboardNode, line: StatusLine, since: float) -> None:
@@ -160,6 +164,11 @@ async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | N
         print(f"rasmc-offboard fly: --log-dir {opts.log_dir}: {exc.strerror}", file=sys.stderr)
         return None, exit_codes.REFUSED
     flight_log, tlog = log.path, log.path.with_suffix(".tlog")
+    if log.error is not None:  # not even its header (a full disk): no flight without a record
+        flight_log.unlink(missing_ok=True)
+        print(f"rasmc-offboard fly: --log-dir {opts.log_dir}: cannot write the flight log: {log.error}",
+              file=sys.stderr)
+        return None, exit_codes.REFUSED
     try:
         link = await open_link(opts, str(tlog))
     except LinkError as exc:
@@ -193,9 +202,14 @@ async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | N
         result = summary(node, flight_log, tlog)
         log.event("summary", None, **result)
         log.close()
+        result["logs"].update(flight_log_error=log.error, flight_log_rows_lost=log.rows_lost)  # its last write too
         notifier.close()
     if problem:
         print(f"rasmc-offboard fly: {problem}", file=sys.stderr)
+    if log.error is not None:  # the flight went on without its record: a script must not take it for a clean run
+        print(f"rasmc-offboard fly: flight log {flight_log} stopped at row {log.rows}: {log.error} "
+              f"(the flight went on; {log.rows_lost} rows not written)", file=sys.stderr)
+        code = code if code != exit_codes.DONE else exit_codes.ERROR
     if node.client.status.heartbeats == 0:
         return None, code
     return result, code

@@ -488,9 +488,26 @@ class OffboardNode:
 
     # --- run --------------------------------------------------------------------------------
 
+    def _loop_ended(self, task: asyncio.Task[None]) -> None:
+        """A loop that dies mid-flight ends the flight (a failsafe), instead of leaving a node that no
+        longer answers its ticks, and waits for a signal it can no longer act on either."""
+        if task.cancelled() or self.finished.is_set():
+            return
+        why = f"internal error: {task.get_coro().__qualname__} ended"  # type: ignore[union-attr]
+        if task.exception() is not None:
+            why += f" with {task.exception()!r}"
+        try:
+            self.trigger_failsafe(why)
+        finally:
+            if not self.finished.is_set():  # the failsafe itself broke: end the flight all the same
+                self.outcome = Outcome("error", why, None)
+                self.finished.set()
+
     async def run(self) -> Outcome:
         tasks = [asyncio.create_task(loop()) for loop in (self.receive_loop, self.watchdog_loop,
                                                            self.fault_commands.run, self.heartbeat_loop)]
+        for task in tasks:
+            task.add_done_callback(self._loop_ended)
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
             with contextlib.suppress(NotImplementedError, RuntimeError):
@@ -523,8 +540,7 @@ class OffboardNode:
                     loop.remove_signal_handler(sig)
             for task in tasks:
                 task.cancel()
-                with contextlib.suppress(asyncio.CancelledError):
-                    await task
+            await asyncio.gather(*tasks, return_exceptions=True)  # a loop's own error ended the flight already
         return self.outcome
 
     async def _until_finished(self, step: Any) -> None:
