@@ -16,6 +16,8 @@ from pathlib import Path
 
 import yaml
 
+from rasmc_offboard.onboard import exit_codes
+
 NODE = Path(sys.executable).with_name("rasmc-offboard")
 START_HEIGHT_M = 2.5
 
@@ -116,6 +118,17 @@ class Node:
             time.sleep(0.2)
         raise AssertionError(f"no {name!r} event within {timeout_s} s; events {self.event_names()}; "
                              f"summary {self.summary if self.proc.poll() is not None else 'running'}")
+
+
+def assert_log_stopped(node: Node, code: int) -> None:
+    """A flight whose files stopped (``max_file_bytes``): flown to its end, no failsafe, and said so (exit 1)."""
+    summary = node.summary
+    assert code == exit_codes.ERROR, summary
+    assert summary["outcome"]["reason"] == "done" and not summary["failsafe"]["triggered"], summary
+    assert summary["logs"]["flight_log_error"] == "File too large", summary["logs"]
+    assert summary["logs"]["flight_log_rows_lost"] > 100, summary["logs"]
+    assert "stopped at row" in node.err_path.read_text()
+    assert node.steps(), "the log keeps what reached it"
 
 
 def tracking_errors(steps: list[dict], after_s: float = 0.0) -> list[float]:

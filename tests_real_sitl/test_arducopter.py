@@ -15,7 +15,7 @@ import pytest
 
 from rasmc_offboard.onboard import exit_codes
 from tests_real_sitl.conftest import Sitl
-from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, rms, scenario, tracking_errors
+from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, assert_log_stopped, rms, scenario, tracking_errors
 from tests_real_sitl.pilot import Pilot
 
 HOLDING = {"LOITER", "BRAKE", "POSHOLD", "GUIDED"}  # modes in which ArduCopter holds position on its own
@@ -131,13 +131,7 @@ def test_a_full_disk_stops_the_flight_log_not_the_flight(arducopter, tmp_path: P
     try:
         time.sleep(3.0)
         pilot.set_mode("GUIDED_NOGPS")
-        code = node.wait(60.0)
-        summary = node.summary
-        assert code == exit_codes.ERROR, summary
-        assert summary["outcome"]["reason"] == "done" and not summary["failsafe"]["triggered"], summary
-        assert summary["logs"]["flight_log_error"] == "File too large", summary["logs"]
-        assert summary["logs"]["flight_log_rows_lost"] > 100, summary["logs"]
-        assert "stopped at row" in node.err_path.read_text()
+        assert_log_stopped(node, node.wait(60.0))
         assert_handed_back_holding(pilot, node)
     finally:
         node.stop()

@@ -17,7 +17,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard.onboard import exit_codes
 from tests_real_sitl.conftest import Sitl
-from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, rms, scenario, tracking_errors
+from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, assert_log_stopped, rms, scenario, tracking_errors
 from tests_real_sitl.pilot import Pilot
 
 HOLDING = {"AUTO.LOITER", "POSCTL"}
@@ -195,14 +195,7 @@ def test_a_full_disk_stops_the_flight_log_not_the_flight(px4, tmp_path: Path) ->
     node = Node(tmp_path, sitl.node_url, "px4", scenario(tmp_path, "px4_full_disk", "hover", 20.0), "--auto",
                 controller=CONTROLLER, max_file_bytes=150_000)
     try:
-        code = node.wait(140.0)
-        summary = node.summary
-        assert code == exit_codes.ERROR, summary
-        assert summary["outcome"]["reason"] == "done" and not summary["failsafe"]["triggered"], summary
-        assert summary["logs"]["flight_log_error"] == "File too large", summary["logs"]
-        assert summary["logs"]["flight_log_rows_lost"] > 100, summary["logs"]
-        assert "stopped at row" in node.err_path.read_text()
-        assert node.steps(), "the log keeps what reached it"
+        assert_log_stopped(node, node.wait(140.0))
         pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
     finally:
         node.stop()
