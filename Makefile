@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The plants' kernels compiled ahead of time (sim_bridge/compiled.py): each process that steps a plant then
-# starts 0.25-0.5 s sooner (README, Speed). Without a C compiler it says so, and the plants use Numba's JIT.
+# starts 0.25-0.5 s sooner (docs/speed.md). Without a C compiler it says so, and the plants use Numba's JIT.
 $(KERNELS): $(STAMP) sim_bridge/kernels.py
 	$(BIN)/python -m sim_bridge.compiled
 	touch $(KERNELS)

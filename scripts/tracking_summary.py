@@ -7,12 +7,12 @@ rest after the trajectory left out): the position error |state - reference| max 
 to peak of the measured roll and pitch minus their commands (deg), the figure the issue's "no attitude
 oscillation above 5 deg peak to peak" is read against; where the reference moves (0.5 m/s or more), the
 mean error along its velocity (cm, + ahead of it), which tells a feed-forward that arrives late (behind)
-from one that arrives early (README, "The feed-forward, led"); the mean error per axis (cm, world frame:
-a steady error, README "The delivery gap"); with ``--sine``, the amplitude per axis of the error at that
-frequency (cm; a least-squares fit of a sine, a cosine and a constant), which on paper_helix's 1.5 Hz
-disturbance tells the loops' rejection apart; and the logged velocity's mean against the logged position's
-derivative per axis (cm/s: the estimator's inconsistency, docs/ft-rasmc.md (5d)). docs/real-sitl-results.md
-quotes it for real-SITL flights.
+from one that arrives early (docs/behind-the-autopilot.md, "The feed-forward, led"); the mean error per axis
+(cm, world frame: a steady error, docs/behind-the-autopilot.md "The delivery gap"); with ``--sine``, the amplitude
+per axis of the error at that frequency (cm; a least-squares fit of a sine, a cosine and a constant), which on
+paper_helix's 1.5 Hz disturbance tells the loops' rejection apart; and the logged velocity's mean against the
+logged position's derivative per axis (cm/s: the estimator's inconsistency, docs/ft-rasmc.md (5d)).
+docs/real-sitl-results.md quotes it for real-SITL flights.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The plants' kernels (``kernels.py``) compiled ahead of time, so that stepping a plant need not import Numba.
 
 Numba's cache keeps the jitted kernels, but a process that loads one still imports Numba and sets its
-compiler up: 0.25-0.5 s of the bridge's start-up (README, Speed), on the critical path of every ``sitl`` run, lockstep
+compiler up: 0.25-0.5 s of the bridge's start-up (docs/speed.md), on the critical path of every ``sitl`` run, lockstep
 test and campaign worker. ``build()`` (``python -m sim_bridge.compiled``, which ``make`` runs after
 installing) compiles the same functions with ``numba.pycc`` into a C extension in ``sim_bridge/_aot/``; the
 extension loads in milliseconds and never imports Numba.

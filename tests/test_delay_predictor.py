@@ -113,7 +113,7 @@ def test_over_ardupilots_attitude_loop_ftrasmc_tracks_the_circle_closer_with_the
     """Measured on the bridge: 0.048 / 0.023 m (max / RMS) without, 0.031 / 0.014 with; on real ArduCopter
     0.035 / 0.022 and 0.031 / 0.019 (docs/real-sitl-results.md). Both without the led feed-forward (off on
     ArduPilot unless asked for), which alone gives 0.038 / 0.016 here and leaves the prediction nothing to add
-    (README, "The feed-forward, led")."""
+    (docs/behind-the-autopilot.md, "The feed-forward, led")."""
     on, off = tmp_path / "on.yaml", tmp_path / "off.yaml"
     on.write_text("base: f450\nname: f450_prediction\nnode: {attitude_prediction: true, feedforward_lead: false}\n")
     off.write_text("base: f450\nname: f450_no_lead\nnode: {feedforward_lead: false}\n")

@@ -129,7 +129,7 @@ def _with_and_without(tmp_path: Path, scenario: str, plant: str, config: str, wi
 def test_behind_px4s_attitude_loop_the_led_feed_forward_tracks_the_circle_closer(tmp_path: Path) -> None:
     """FT-RASMC compensates the drag and observes the wind, so what is left on the 1 m/s circle is the
     feed-forward arriving a response late: measured 0.065 / 0.035 m (max / RMS) without the lead,
-    0.046 / 0.021 with it (README, "The feed-forward, led")."""
+    0.046 / 0.021 with it (docs/behind-the-autopilot.md, "The feed-forward, led")."""
     flights = _with_and_without(tmp_path, "prototype_circle", "f450", "f450", "node: {feedforward_lead: false}", 348)
     leads = {name: [e["feedforward_lead_s"] for e in r["events"] if e.get("event") == "position_loop_fit"]
              for name, r in flights.items()}

@@ -116,7 +116,8 @@ class NodeConfig:
     connect_timeout_s: float = field(default=30.0, metadata=bounds(gt=0.0))
     # attitude setpoints: the position loop acts on the state predicted over part of the autopilot's attitude
     # response (onboard/delay_predictor.py). Off by default: on the real autopilots it helped FT-RASMC on
-    # ArduCopter, cost LQR there and rang once on PX4 SIH (README "Predicting over the autopilot's response")
+    # ArduCopter, cost LQR there and rang once on PX4 SIH
+    # (docs/behind-the-autopilot.md, "Predicting over the autopilot's response")
     attitude_prediction: bool = False
     # attitude and rate setpoints: the reference's horizontal acceleration (the controllers' feed-forward) is
     # taken the identified attitude response ahead, so that it arrives when the reference needs it

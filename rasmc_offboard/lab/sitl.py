@@ -80,7 +80,7 @@ def one_core(bridge_pid: int) -> int | None:
     hand-over is a plain task switch; on two, each wakes a sleeping core, which on a virtual machine
     costs an exit to the hypervisor (``scripts/udp_pingpong.py``: 22-30 against 74-190 µs). On
     paper_helix the bridge's CPU is 0.3 s lower and the slowest flights go; the median wall time gained
-    depends on the machine's moment (README, Speed; ``scripts/sitl_timeline.py --any-core`` compares).
+    depends on the machine's moment (docs/speed.md; ``scripts/sitl_timeline.py --any-core`` compares).
     Taking the core we are on lets the scheduler place two runs side by side apart."""
     core = _current_cpu() if hasattr(os, "sched_setaffinity") else None
     if core is None or core not in os.sched_getaffinity(0):
@@ -154,7 +154,7 @@ def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int
 
     The bridge starts first (0.8-0.9 s: Python, numpy, Numba and its plant's kernel), and this
     process loads the profile, the controllers and pymavlink beside it on the other core: this
-    module, the CLI's parser and the scenario's loader import none of them (README, Speed)."""
+    module, the CLI's parser and the scenario's loader import none of them (docs/speed.md)."""
     check_instance(opts.instance)
     scenario = load_scenario(opts.scenario)
     plant = opts.plant or scenario.plant

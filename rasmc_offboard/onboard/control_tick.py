@@ -41,7 +41,8 @@ UNSEEN_ATTITUDE_DELAY_S = {"px4": 0.10, "ardupilot": 0.02}
 # The fit's split between lag and delay is not reliable in flight (0.12 + 0.04 s and 0.18 + 0.06 s in
 # two flights on one bridge, whose PX4 answers clean steps as 0.12 + 0.10 s: scripts/response_shape.py),
 # but the sum is, and a lag acts as a delay of its time constant at low frequency. Flown on the bridge's
-# PX4 (four benchmark scenarios, FT-RASMC and LQR; README "Predicting over the autopilot's response"):
+# PX4 (four benchmark scenarios, FT-RASMC and LQR; docs/behind-the-autopilot.md, "Predicting over the
+# autopilot's response"):
 # horizon 1.0 with gains fitted to 0.3 rang until the guard, 0.5 with 1.0 was slow, 0.75 with 0.5 in
 # between, 0.5 with 0.6 the best for both; the whole delay of each autopilot (0.10 / 0.02 s) with the
 # gains fitted to the rest was worse.
