@@ -6,8 +6,12 @@ the other suites share 1-39 (and N and N+40 share a port), the bench takes 290-2
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import pty
 import resource
+import select
 import signal
 import subprocess
 import sys
@@ -190,3 +194,48 @@ def test_sitl_interrupted_hands_back_and_exits_130(tmp_path: Path) -> None:
     data = json.loads(out.read_text())
     assert data["outcome"]["reason"] == "signal"
     assert data["vehicle_final"]["mode"] == "AUTO.LOITER" and not data["vehicle_final"]["crashed"]
+
+
+def test_sitl_whose_terminal_closes_hands_back_and_exits_129(tmp_path: Path) -> None:
+    """The node started from a terminal that goes away (an SSH session over the vehicle's Wi-Fi drops):
+    the kernel sends SIGHUP, which used to kill it mid-flight with nothing handed back and the flight log
+    cut off; now it hands back to Hold as on SIGTERM, keeps its record, and exits 129. A real
+    pseudo-terminal, closed as sshd closes it."""
+    out = tmp_path / "result.json"
+    pid, terminal = pty.fork()
+    if pid == 0:  # the child: a session of its own with the pty as its controlling terminal
+        os.execv(sys.executable, [*CLI, "sitl", "--scenario", "paper_helix", "--config", "paper_tuned",
+                                  "--instance", "203", "--out", str(tmp_path / "out"), "--json", str(out)])
+    shown = b""
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            if select.select([terminal], [], [], 0.05)[0]:
+                shown += os.read(terminal, 65536)
+            logs = list((tmp_path / "out" / "logs").glob("*.jsonl"))
+            if logs and (steps := read_flight_log(logs[0]).steps) and steps[-1]["t"] >= 2.0:
+                break
+        assert b"in_control" in shown  # the live status went to the terminal until it closed
+        os.close(terminal)
+        code = _wait_exit_code(pid, timeout_s=60.0)
+    finally:
+        with contextlib.suppress(ProcessLookupError, ChildProcessError):
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+    assert code == 128 + signal.SIGHUP
+    data = json.loads(out.read_text())
+    assert data["outcome"] == {"reason": "signal", "detail": "SIGHUP", "t_s": data["outcome"]["t_s"]}
+    assert data["vehicle_final"]["mode"] == "AUTO.LOITER" and not data["vehicle_final"]["crashed"]
+    assert any("mode AUTO.LOITER (commanded)" in e for e in data["bridge"]["events"])
+    log = read_flight_log(data["logs"]["flight_log"])
+    assert [e["event"] for e in log.events][-1] == "summary" and not log.truncated
+
+
+def _wait_exit_code(pid: int, timeout_s: float) -> int | None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return os.waitstatus_to_exitcode(status)
+        time.sleep(0.05)
+    return None

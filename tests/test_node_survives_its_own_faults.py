@@ -1,7 +1,7 @@
 """Faults in the node's own process, not the vehicle's: a flight log that cannot be written (a full
-SD card), a loop of the node that dies. Flown against the bridge through the relay of
-``safety_harness.py`` and judged by what crossed the wire. Instances 212-213 (instance N shares a
-port with N +- 40: 172-173 and 252-253 belong to no test).
+SD card), a loop of the node that dies, a terminal that hangs up (its SIGHUP: tests/test_exit_codes.py).
+Flown against the bridge through the relay of ``safety_harness.py`` and judged by what crossed the
+wire. Instances 212-213 (instance N shares a port with N +- 40: 172-173 and 252-253 belong to no test).
 
 A full disk is a file-size limit (``RLIMIT_FSIZE``) planted in the node's process: its writes then
 fail as on a full card (EFBIG instead of ENOSPC, the same ``OSError`` path), with nothing mounted.
@@ -9,10 +9,14 @@ fail as on a full card (EFBIG instead of ENOSPC, the same ``OSError`` path), wit
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import pty
 
 from test_safety_e2e import PX4_HOLD, assert_handed_back_by_the_node, control_start_s, hover, stamp_s
 
+from rasmc_offboard.core.progress import StatusLine
 from rasmc_offboard.onboard import exit_codes
 
 LOG_LIMIT_BYTES = 150_000  # reached a few seconds into control: the whole flight logs about 300 kB
@@ -73,3 +77,19 @@ def test_a_loop_of_the_node_that_dies_hands_back(node_flights) -> None:
     assert_handed_back_by_the_node(flight, PX4_HOLD, "AUTO.LOITER")
     (failsafe,) = flight.events("failsafe")
     assert "heartbeat_loop" in failsafe["reason"] and "RuntimeError" in failsafe["reason"], failsafe
+
+
+def test_a_terminal_that_hung_up_ends_the_status_line_not_the_node() -> None:
+    """Writes to a terminal whose other end closed fail with EIO (what the node's stderr becomes when its
+    SSH session drops, before ``fly`` sends it to /dev/null): the status line stops, nothing is raised."""
+    master, slave = pty.openpty()
+    stream = os.fdopen(slave, "w")
+    line = StatusLine(stream=stream)
+    assert line.tty
+    line.show("in_control t=1.0s | mode OFFBOARD armed")
+    os.close(master)
+    line.show("in_control t=1.2s | mode OFFBOARD armed")
+    line.show("handing_back t=1.4s | mode AUTO.LOITER armed", final=True)
+    assert not line.enabled
+    with contextlib.suppress(OSError):
+        stream.close()

@@ -106,7 +106,9 @@ def test_telemetry_loss_hands_back_to_a_hold(arducopter, tmp_path: Path) -> None
         relay.close()
 
 
-def test_sigterm_hands_back_and_exits_cleanly(arducopter, tmp_path: Path) -> None:
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])
+def test_a_signal_hands_back_and_exits_cleanly(arducopter, tmp_path: Path, stop: signal.Signals) -> None:
+    """SIGTERM (systemctl stop) and SIGHUP (the SSH session the node was started from dropped)."""
     sitl, pilot = arducopter
     node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
     try:
@@ -114,8 +116,8 @@ def test_sigterm_hands_back_and_exits_cleanly(arducopter, tmp_path: Path) -> Non
         pilot.set_mode("GUIDED_NOGPS")
         node.wait_event("control_start", 5.0)
         time.sleep(5.0)
-        node.terminate()
-        assert node.wait(10.0) == 128 + signal.SIGTERM, node.summary  # the documented clean stop
+        node.proc.send_signal(stop)
+        assert node.wait(10.0) == 128 + stop, node.summary  # the documented clean stop
         assert_handed_back_holding(pilot, node)
     finally:
         node.stop()

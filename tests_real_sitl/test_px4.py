@@ -123,14 +123,16 @@ def test_telemetry_loss_hands_back_to_hold(px4, tmp_path: Path, backend: str) ->
         relay.close()
 
 
-def test_sigterm_hands_back_and_exits_cleanly(px4, tmp_path: Path) -> None:
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])
+def test_a_signal_hands_back_and_exits_cleanly(px4, tmp_path: Path, stop: signal.Signals) -> None:
+    """SIGTERM (systemctl stop) and SIGHUP (the SSH session the node was started from dropped)."""
     sitl, pilot = px4
     node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
     try:
         enter_offboard(pilot, node)
         time.sleep(5.0)
-        node.terminate()
-        assert node.wait(10.0) == 128 + signal.SIGTERM, node.summary  # the documented clean stop
+        node.proc.send_signal(stop)
+        assert node.wait(10.0) == 128 + stop, node.summary  # the documented clean stop
         assert_handed_back_holding(pilot, node)
     finally:
         node.stop()

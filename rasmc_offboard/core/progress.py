@@ -39,9 +39,16 @@ class StatusLine:
         self._last_t = -math.inf
 
     def show(self, text: str, key: object = None, final: bool = False) -> None:
-        """``key``: what counts as a change (default the text itself)."""
+        """``key``: what counts as a change (default the text itself). A terminal that hung up (an SSH
+        session dropped: EIO) or a closed pipe ends the status, never the flight it reports on."""
         if not self.enabled:
             return
+        try:
+            self._show(text, key, final)
+        except OSError:
+            self.enabled = False
+
+    def _show(self, text: str, key: object, final: bool) -> None:
         if self.tty:
             self.out.write(f"\r\x1b[K{text}" + ("\n" if final else ""))
             self.out.flush()

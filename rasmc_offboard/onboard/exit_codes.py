@@ -2,8 +2,8 @@
 
 0 and 2 are fixed by the systemd unit (``Restart=on-failure``, ``RestartPreventExitStatus=2``): a
 refusal or bad input would only fail again, everything else may be worth a restart. A signal exits
-128 + its number, as a shell reports a command it killed (130 SIGINT, 143 SIGTERM; the unit lists 143
-in ``SuccessExitStatus=`` because ``systemctl stop`` is how it is meant to end).
+128 + its number, as a shell reports a command it killed (129 SIGHUP, 130 SIGINT, 143 SIGTERM; the
+unit lists 143 in ``SuccessExitStatus=`` because ``systemctl stop`` is how it is meant to end).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ SIGNAL_BASE = 128  # + the signal's number
 BY_REASON = {"done": DONE, "error": ERROR, "refused": REFUSED, "failsafe": FAILSAFE, "override": OVERRIDE}
 
 HELP = ("exit codes: 0 done, 1 error (no vehicle, link, refused command, flight log stopped), 2 refused or bad input, "
-        "3 failsafe, 4 pilot override, 5 crashed (sitl), 128+N signal N (130 SIGINT, 143 SIGTERM)")
+        "3 failsafe, 4 pilot override, 5 crashed (sitl), 128+N signal N (129 SIGHUP, 130 SIGINT, 143 SIGTERM)")
 
 
 def for_outcome(reason: str, detail: str = "") -> int:

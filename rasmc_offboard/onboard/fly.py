@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import itertools
+import os
 import statistics
 import sys
 import time
@@ -137,6 +138,15 @@ async def _run_node(node: OffboardNode) -> None:
         finished.cancel()
 
 
+def _detach(terminal: list[int]) -> None:
+    """The terminal hung up: what the node still prints (the summary, the last status) goes to /dev/null,
+    so that no write fails with EIO and the exit code stays the signal's."""
+    null = os.open(os.devnull, os.O_WRONLY)
+    for fd in terminal:
+        os.dup2(null, fd)
+    os.close(null)
+
+
 async def open_link(opts: FlyOptions, tlog: str) -> Any:
     """The node's link: pymavlink's own, or MAVSDK's plugins behind the same interface (``mavsdk_link.py``)."""
     cfg = opts.profile.node
@@ -177,6 +187,7 @@ async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | N
         print(f"rasmc-offboard fly: {exc}", file=sys.stderr)
         return None, exit_codes.ERROR
     notifier = SystemdNotifier.from_environment()
+    terminal = [fd for fd in (1, 2) if os.isatty(fd)]  # after a hang-up they are no longer ttys, only EIO
     node = OffboardNode(opts, link, log, notifier)
     line = StatusLine(enabled=not quiet)
     since = time.monotonic()
@@ -197,6 +208,8 @@ async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | N
         shower.cancel()
         with contextlib.suppress(asyncio.CancelledError):
             await shower
+        if node.outcome.detail == "SIGHUP":
+            _detach(terminal)
         line.show(*status_text(node, since), final=True)
         await link.close()
         result = summary(node, flight_log, tlog)

@@ -94,6 +94,9 @@ MAV_STATE_ACTIVE = 4
 AUTO_READY_TIMEOUT_S = FIRST_STEP_TIMEOUT_S  # --auto: SYS_STATUS healthy by then (PX4's EKF: 10-40 s)
 MISSION_WALL_TIMEOUT_S = 120.0  # takeoff and mode changes in real time, on top of the connect timeout
 FAULT_DRAIN_S = 5.0  # the fault plan's clears are acknowledged before Hold / the pilot get the vehicle
+# Each ends the flight with a hand-back. SIGHUP: the terminal it was started from closed (an SSH session over
+# the vehicle's Wi-Fi dropped), which by default would kill the node mid-flight with nothing handed back.
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
 
 
 @dataclass
@@ -509,7 +512,7 @@ class OffboardNode:
         for task in tasks:
             task.add_done_callback(self._loop_ended)
         loop = asyncio.get_running_loop()
-        for sig in (signal.SIGTERM, signal.SIGINT):
+        for sig in STOP_SIGNALS:
             with contextlib.suppress(NotImplementedError, RuntimeError):
                 loop.add_signal_handler(sig, self._finish, "signal", signal.Signals(sig).name)
         try:
@@ -535,7 +538,7 @@ class OffboardNode:
             self.notifier.stopping(f"stopping: {self.outcome.reason}")
             self._stop_streaming(self.outcome.reason)
             self._advance(Event.STOPPED, self.outcome.reason)
-            for sig in (signal.SIGTERM, signal.SIGINT):
+            for sig in STOP_SIGNALS:
                 with contextlib.suppress(NotImplementedError, RuntimeError):
                     loop.remove_signal_handler(sig)
             for task in tasks:
