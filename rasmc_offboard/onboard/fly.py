@@ -208,21 +208,23 @@ async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | N
         shower.cancel()
         with contextlib.suppress(asyncio.CancelledError):
             await shower
-        if node.outcome.detail == "SIGHUP":
+        if node.outcome.reason == "signal" and node.outcome.detail == "SIGHUP":
             _detach(terminal)
         line.show(*status_text(node, since), final=True)
         await link.close()
         result = summary(node, flight_log, tlog)
         log.event("summary", None, **result)
         log.close()
-        result["logs"].update(flight_log_error=log.error, flight_log_rows_lost=log.rows_lost)  # its last write too
+        # the log's last writes (the summary, the close) can fail too: the summary printed says so
+        result["logs"].update(flight_log_error=log.error, flight_log_rows_lost=log.rows_lost)
         notifier.close()
     if problem:
         print(f"rasmc-offboard fly: {problem}", file=sys.stderr)
     if log.error is not None:  # the flight went on without its record: a script must not take it for a clean run
         print(f"rasmc-offboard fly: flight log {flight_log} stopped at row {log.rows}: {log.error} "
               f"(the flight went on; {log.rows_lost} rows not written)", file=sys.stderr)
-        code = code if code != exit_codes.DONE else exit_codes.ERROR
+        if code == exit_codes.DONE:
+            code = exit_codes.ERROR
     if node.client.status.heartbeats == 0:
         return None, code
     return result, code

@@ -492,8 +492,8 @@ class OffboardNode:
     # --- run --------------------------------------------------------------------------------
 
     def _loop_ended(self, task: asyncio.Task[None]) -> None:
-        """A loop that dies mid-flight ends the flight (a failsafe), instead of leaving a node that no
-        longer answers its ticks, and waits for a signal it can no longer act on either."""
+        """A loop that ends mid-flight is a bug: it ends the flight (a failsafe, so the node hands back)
+        rather than leave a node that looks alive but no longer answers its ticks or its signals."""
         if task.cancelled() or self.finished.is_set():
             return
         why = f"internal error: {task.get_coro().__qualname__} ended"  # type: ignore[union-attr]
