@@ -9,11 +9,14 @@ Exit codes: 0 success, 2 bad input (config, scenario, option), 1 a run that fail
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import os
 import shlex
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +37,23 @@ def _command_line(argv: Sequence[str]) -> str:
 def _ms(value: float | None) -> str:
     """A latency for the summary line: to the microsecond, or ``n/a`` where none was measured."""
     return f"{value:.3f} ms" if isinstance(value, int | float) else "n/a"
+
+
+@contextlib.contextmanager
+def _reader_may_leave() -> Iterator[None]:
+    """``fly ... | head``: a reader that left is not the flight's failure, so the exit code stays the
+    flight's, and what is left to print goes to /dev/null (not a BrokenPipeError traceback)."""
+    try:
+        yield
+        sys.stdout.flush()  # a pipe's output is buffered: its reader is found gone here, or at the exit
+    except BrokenPipeError:
+        _stdout_to_devnull()
+
+
+def _stdout_to_devnull() -> None:
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, sys.stdout.fileno())
+    os.close(null)
 
 
 def _write_json(path: str | None, data: Any) -> None:
@@ -167,7 +187,8 @@ def cmd_fly(args: argparse.Namespace, argv: Sequence[str]) -> int:
                       allow_fault_injection=args.allow_fault_injection, backend=args.backend)
     result, code = run_fly(opts, quiet=args.quiet)
     if result is not None:
-        print(json.dumps(_clean(result), indent=2))
+        with _reader_may_leave():
+            print(json.dumps(_clean(result), indent=2))
     return code
 
 
@@ -186,15 +207,16 @@ def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
         return exit_codes.ERROR
     from rasmc_offboard.lab.experiment import metrics_table
 
-    if result.get("phases"):
-        print(metrics_table([result]))
     link, final = result["link"], result["vehicle_final"]
-    print(f"link: {link['telemetry_received']} telemetry in, {link['setpoints_sent']} setpoints out, "
-          f"latency p50 {_ms(link['latency_ms']['p50'])} p99 {_ms(link['latency_ms']['p99'])}; "
-          f"outcome {result['outcome']['reason']}; vehicle {final['mode']} armed={final['armed']} "
-          f"landed={final['landed']} crashed={final['crashed']}; exit {code}"
-          + (f"; flight log stopped ({result['logs']['flight_log_error']}): the metrics cover its start only"
-             if result["logs"].get("flight_log_error") else ""))
+    with _reader_may_leave():
+        if result.get("phases"):
+            print(metrics_table([result]))
+        print(f"link: {link['telemetry_received']} telemetry in, {link['setpoints_sent']} setpoints out, "
+              f"latency p50 {_ms(link['latency_ms']['p50'])} p99 {_ms(link['latency_ms']['p99'])}; "
+              f"outcome {result['outcome']['reason']}; vehicle {final['mode']} armed={final['armed']} "
+              f"landed={final['landed']} crashed={final['crashed']}; exit {code}"
+              + (f"; flight log stopped ({result['logs']['flight_log_error']}): the metrics cover its start only"
+                 if result["logs"].get("flight_log_error") else ""))
     _write_json(args.json, _clean(result))
     if args.out and result.get("phases"):
         from rasmc_offboard.lab.figures import write_figures
@@ -436,7 +458,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(args_list)
     try:
-        return args.func(args, args_list)
+        code = args.func(args, args_list)
+        sys.stdout.flush()
+        return code
+    except BrokenPipeError:  # any other command's output cut short by its reader (``compare ... | head``)
+        _stdout_to_devnull()
+        return exit_codes.SIGNAL_BASE + signal.SIGPIPE
     except KeyboardInterrupt:  # outside the node's own handler (which hands back): start-up, offline runs
         print(f"rasmc-offboard {args.command}: interrupted", file=sys.stderr)
         return exit_codes.SIGNAL_BASE + 2

@@ -239,3 +239,32 @@ def _wait_exit_code(pid: int, timeout_s: float) -> int | None:
             return os.waitstatus_to_exitcode(status)
         time.sleep(0.05)
     return None
+
+
+def test_a_reader_that_leaves_early_changes_nothing_of_the_flight(tmp_path: Path) -> None:
+    """``sitl ... | head -1``: the reader is gone before the summary is printed. The exit code stays the
+    flight's, the JSON is still written, and there is no BrokenPipeError traceback (there was)."""
+    out = tmp_path / "result.json"
+    proc = subprocess.Popen([*CLI, "sitl", "-q", "--scenario", "hover", "--plant", "f450", "--instance", "204",
+                             "--out", str(tmp_path / "out"), "--json", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()  # the reader left at once
+    try:
+        err = proc.stderr.read()
+        proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == exit_codes.DONE, err
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+    assert json.loads(out.read_text())["outcome"]["reason"] == "done"
+
+
+def test_any_other_command_whose_reader_leaves_exits_141_without_a_traceback() -> None:
+    proc = subprocess.Popen([*CLI, "check-config", "f450"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    proc.stdout.close()
+    err = proc.stderr.read()
+    proc.wait(timeout=60)
+    assert proc.returncode == exit_codes.SIGNAL_BASE + signal.SIGPIPE, err
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
