@@ -215,7 +215,7 @@ def test_sitl_whose_terminal_closes_hands_back_and_exits_129(tmp_path: Path) -> 
             logs = list((tmp_path / "out" / "logs").glob("*.jsonl"))
             if logs and (steps := read_flight_log(logs[0]).steps) and steps[-1]["t"] >= 2.0:
                 break
-        assert b"in_control" in shown  # the live status went to the terminal until it closed
+        assert b"| mode " in shown  # the live status went to the terminal (every 0.25 s: lockstep outruns it)
         os.close(terminal)
         code = _wait_exit_code(pid, timeout_s=60.0)
     finally:
