@@ -12,7 +12,6 @@ import argparse
 import contextlib
 import json
 import math
-import os
 import shlex
 import signal
 import sys
@@ -22,6 +21,7 @@ from typing import Any
 
 from rasmc_offboard.core import config
 from rasmc_offboard.core.controllers import CONTROLLERS
+from rasmc_offboard.core.progress import to_devnull
 from rasmc_offboard.core.scenario import PLANT_KINDS
 from rasmc_offboard.onboard import exit_codes
 
@@ -47,13 +47,7 @@ def _reader_may_leave() -> Iterator[None]:
         yield
         sys.stdout.flush()  # a pipe's output is buffered: its reader is found gone here, or at the exit
     except BrokenPipeError:
-        _stdout_to_devnull()
-
-
-def _stdout_to_devnull() -> None:
-    null = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(null, sys.stdout.fileno())
-    os.close(null)
+        to_devnull([sys.stdout.fileno()])
 
 
 def _write_json(path: str | None, data: Any) -> None:
@@ -462,7 +456,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()
         return code
     except BrokenPipeError:  # any other command's output cut short by its reader (``compare ... | head``)
-        _stdout_to_devnull()
+        to_devnull([sys.stdout.fileno()])
         return exit_codes.SIGNAL_BASE + signal.SIGPIPE
     except KeyboardInterrupt:  # outside the node's own handler (which hands back): start-up, offline runs
         print(f"rasmc-offboard {args.command}: interrupted", file=sys.stderr)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -59,3 +60,12 @@ class StatusLine:
             self.out.write(text + "\n")
             self.out.flush()
             self._last, self._last_t = key, now
+
+
+def to_devnull(fds: list[int]) -> None:
+    """Point these file descriptors at /dev/null: their reader is gone (a terminal that hung up, a pipe's
+    reader that left), and what is still printed must neither fail nor change the exit code."""
+    null = os.open(os.devnull, os.O_WRONLY)
+    for fd in fds:
+        os.dup2(null, fd)
+    os.close(null)

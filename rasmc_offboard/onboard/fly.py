@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from rasmc_offboard.core.latency import percentiles_ms
-from rasmc_offboard.core.progress import StatusLine
+from rasmc_offboard.core.progress import StatusLine, to_devnull
 from rasmc_offboard.onboard import exit_codes
 from rasmc_offboard.onboard.autopilot_setup import NodeError, NodeRefusal
 from rasmc_offboard.onboard.flight_log import FlightLog
@@ -138,15 +138,6 @@ async def _run_node(node: OffboardNode) -> None:
         finished.cancel()
 
 
-def _detach(terminal: list[int]) -> None:
-    """The terminal hung up: what the node still prints (the summary, the last status) goes to /dev/null,
-    so that no write fails with EIO and the exit code stays the signal's."""
-    null = os.open(os.devnull, os.O_WRONLY)
-    for fd in terminal:
-        os.dup2(null, fd)
-    os.close(null)
-
-
 async def open_link(opts: FlyOptions, tlog: str) -> Any:
     """The node's link: pymavlink's own, or MAVSDK's plugins behind the same interface (``mavsdk_link.py``)."""
     cfg = opts.profile.node
@@ -209,7 +200,7 @@ async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | N
         with contextlib.suppress(asyncio.CancelledError):
             await shower
         if node.outcome.reason == "signal" and node.outcome.detail == "SIGHUP":
-            _detach(terminal)
+            to_devnull(terminal)  # the terminal hung up: the summary and the last status would fail with EIO
         line.show(*status_text(node, since), final=True)
         await link.close()
         result = summary(node, flight_log, tlog)
