@@ -234,6 +234,11 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise config.InputError(f"{args.log}: {exc.strerror or exc}") from None
     if log.truncated:
         print(f"{args.log}: the last line was cut (the writer was stopped mid-write); read {len(log.steps)} steps")
+    if log.bad_lines:
+        print(f"{args.log}: {log.bad_lines} line(s) are not flight-log rows (not strict JSON, or of no known kind): "
+              f"skipped; read {len(log.steps)} steps")
+    if not record.t:
+        print(f"{args.log}: no control steps logged (the node never had control): no metrics or figures")
     if result.get("phases"):
         print(metrics_table([result]))
     for event in result["events"]:

@@ -13,6 +13,7 @@ import pty
 import resource
 import select
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -60,6 +61,17 @@ def test_a_link_that_cannot_open_is_one_line_and_exit_1(tmp_path: Path, url: str
     assert not list(tmp_path.glob("*.jsonl"))  # no flight, no (empty) flight log left behind
 
 
+def test_a_port_another_node_holds_is_one_line_that_says_so(tmp_path: Path) -> None:
+    """A second node started on the first one's port (a manual run beside the service)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as first:
+        first.bind(("127.0.0.1", 0))
+        port = first.getsockname()[1]
+        result = run("fly", "--connect", f"udpin://127.0.0.1:{port}", "--config", "f450", "--log-dir", str(tmp_path))
+    assert result.returncode == exit_codes.ERROR
+    one_line_error(result, f"cannot open udpin://127.0.0.1:{port}: Address already in use (another node or a "
+                           "ground station listens there: one node per vehicle)")
+
+
 def test_a_flight_log_that_cannot_be_written_is_refused_before_the_link_opens(tmp_path: Path) -> None:
     """A full disk at the start (a file-size limit below the header's size): no flight without a record."""
     def full_disk() -> None:
@@ -83,6 +95,19 @@ def test_report_on_a_missing_file_or_a_file_that_is_not_a_flight_log(tmp_path: P
     one_line_error(wrong, "notes.txt: not a flight log")
     binary = run("report", sys.executable, "--out", str(tmp_path / "out"))
     assert binary.returncode == exit_codes.REFUSED and "Traceback" not in binary.stderr
+
+
+def test_report_says_what_it_skipped_and_when_there_is_nothing_to_measure(tmp_path: Path) -> None:
+    log = tmp_path / "flight.jsonl"
+    rows = ['{"kind":"header","format":1,"scenario":"hover"}', '{"kind":"event","event":"connected","t":null}',
+            "garbage from a bad card", '{"kind":"step","t":NaN}', '[1, 2]']
+    log.write_text("\n".join(rows) + "\n")
+    result = run("report", str(log), "--out", str(tmp_path / "out"))
+    assert result.returncode == 0, result.stderr
+    assert "3 line(s) are not flight-log rows" in result.stdout and "read 0 steps" in result.stdout
+    assert "no control steps logged" in result.stdout and "event t=None: connected" in result.stdout
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["bad_lines"] == 3 and report["steps"] == 0
 
 
 def test_check_config_takes_shipped_profile_and_scenario_names() -> None:

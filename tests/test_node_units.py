@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import asyncio
+import json
 import math
 import socket
 import struct
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -132,6 +134,34 @@ def test_a_cut_flight_log_reads_up_to_its_last_whole_line(tmp_path: Path) -> Non
     (tmp_path / "other.txt").write_text("hello\n")
     with pytest.raises(FlightLogError):
         read_flight_log(tmp_path / "other.txt")
+
+
+def test_a_logged_row_reads_back_to_the_same_doubles_and_is_plain_json(tmp_path: Path) -> None:
+    rng = np.random.default_rng(3)
+    values = [float(v) for v in rng.standard_normal(40) * 10.0 ** rng.integers(-9, 4, 40)]
+    row = {"t": 0.1 + 0.2, "state": values, "tiny": 5e-324, "big": 1.7976931348623157e308,
+           "np": np.float64(-0.1), "array": np.array([0.25, np.inf]), "estimates": {"k1": 0.0, "s": -0.0}}
+    log = FlightLog(tmp_path / "f.jsonl", {"scenario": "x"})
+    log.step(row)
+    log.close()
+    step = read_flight_log(tmp_path / "f.jsonl").steps[0]
+    assert step["state"] == values and step["t"] == 0.1 + 0.2  # exact: the metrics of report are the flight's
+    assert step["tiny"] == 5e-324 and step["big"] == 1.7976931348623157e308
+    assert step["np"] == -0.1 and step["array"] == [0.25, None]
+    assert math.copysign(1.0, step["estimates"]["s"]) == -1.0
+    lines = (tmp_path / "f.jsonl").read_text().splitlines()
+    assert [json.loads(line)["kind"] for line in lines] == ["header", "step"]  # any JSON reader: jq, pandas
+
+
+def test_a_row_a_log_cannot_hold_as_it_is_is_written_as_text_not_raised(tmp_path: Path) -> None:
+    log = FlightLog(tmp_path / "f.jsonl", {"scenario": "x"})
+    log.event("acks", 1.0, by_command={176: 0, 400: 4}, where=tmp_path)  # an int key, a Path
+    log.step({"t": 1.0})
+    log.close()
+    contents = read_flight_log(tmp_path / "f.jsonl")
+    assert contents.events[0]["by_command"] == {"176": 0, "400": 4}  # as the json module writes a key
+    assert contents.events[0]["where"] == str(tmp_path) and contents.steps == [{"kind": "step", "t": 1.0}]
+    assert log.error is None and log.rows == 3
 
 
 def test_a_log_name_already_taken_is_never_reused(tmp_path: Path) -> None:

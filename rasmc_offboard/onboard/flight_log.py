@@ -9,7 +9,13 @@ passed since the last flush, so a killed process loses at most that much; an ``f
 A log that cannot be written (a full SD card, a file-size limit) stops, as PX4's logger does, and
 never stops the flight: the first failed write closes the file (what reached it stays readable; a
 cut last line is noted by the reader), ``error`` says why, later rows are counted in ``rows_lost``.
-The node reports it at the end of the flight (``fly``: exit 1, the one-line reason).
+The node reports it at the end of the flight (``fly``: exit 1, the one-line reason). A value JSON has no
+place for (an int key, a Path) is written as text, a NaN or an infinity as null, rather than raise.
+
+Why orjson: a row is written every control step, and the standard library's encoder takes 4-8x as long
+for one (about 60 floats: 36-111 µs of a 200 Hz tick against 10-16), and as much again to read a log back
+for the report (``scripts/log_codec_bench.py``, docs/speed.md 11). The lines are plain JSON either way,
+and the floats the same: the shortest text that reads back to the same double.
 
 Line kinds: one ``header`` (what was flown: scenario, controller, profile, phases), then
 ``step`` rows (every control step) and ``event`` rows (state transitions, failsafes, faults).
@@ -18,25 +24,20 @@ Line kinds: one ``header`` (what was flown: scenario, controller, profile, phase
 from __future__ import annotations
 
 import contextlib
-import json
-import math
 import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, BinaryIO
+
+import orjson
 
 FORMAT_VERSION = 1
-
-
-def _finite_or_none(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _finite_or_none(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite_or_none(v) for v in value]
-    return value
+# NumPy's scalars and arrays as numbers; a NaN or an infinity (JSON has neither) as null; one line a row.
+_LINE = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_APPEND_NEWLINE
+# What a row should not hold but may (an int key, a Path): keys and values as text, as the standard
+# library would have written the key, rather than a log write taking the flight down. Rare: tried only then.
+_ANY_LINE = _LINE | orjson.OPT_NON_STR_KEYS
 
 
 class FlightLog:
@@ -47,8 +48,7 @@ class FlightLog:
         """``exclusive``: ``FileExistsError`` if ``path`` exists, instead of replacing it."""
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file: TextIO | None = open(self.path, "x" if exclusive else "w", encoding="utf-8",  # noqa: SIM115
-                                         buffering=1 << 16)
+        self._file: BinaryIO | None = open(self.path, "xb" if exclusive else "wb", buffering=1 << 16)  # noqa: SIM115
         self._clock = clock
         self._flush_interval = flush_interval_s
         self._fsync_interval = fsync_interval_s
@@ -65,11 +65,11 @@ class FlightLog:
                 self.rows_lost += 1
             return
         try:
-            line = json.dumps(row, separators=(",", ":"), allow_nan=False)
-        except ValueError:  # a NaN or inf somewhere: JSON has none, write null (rare, so checked only then)
-            line = json.dumps(_finite_or_none(row), separators=(",", ":"))
+            line = orjson.dumps(row, option=_LINE)
+        except TypeError:
+            line = orjson.dumps(row, option=_ANY_LINE, default=str)
         try:
-            self._file.write(line + "\n")
+            self._file.write(line)
         except OSError as exc:
             self._fail(exc)
             self.rows_lost += 1
@@ -139,8 +139,8 @@ def read_flight_log(path: str | Path) -> LogContents:
     bad = 0
     for i, line in enumerate(lines):
         try:
-            row = json.loads(line)
-        except json.JSONDecodeError:
+            row = orjson.loads(line)
+        except orjson.JSONDecodeError:
             if i == len(lines) - 1 and cut:
                 break
             bad += 1

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import errno
 import functools
 import hashlib
 import hmac
@@ -417,7 +418,9 @@ class MavlinkLink:
         except OSError as exc:
             if link._tlog is not None:
                 link._tlog.close()
-            raise LinkError(f"cannot open {endpoint}: {exc.strerror or exc}") from exc
+            taken = " (another node or a ground station listens there: one node per vehicle)" \
+                if exc.errno == errno.EADDRINUSE else ""
+            raise LinkError(f"cannot open {endpoint}: {exc.strerror or exc}{taken}") from exc
         return link
 
     async def _open_transport(self) -> Transport:
