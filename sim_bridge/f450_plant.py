@@ -43,6 +43,7 @@ from sim_bridge.compiled import kernel
 from sim_bridge.jit import without_blas_search
 from sim_bridge.mixer import THRUST_TOL_N, Mixer
 from sim_bridge.perturbations import Perturbations
+from sim_bridge.white_noise import WhiteNoise
 from sim_bridge.wind import WindField
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
@@ -109,7 +110,8 @@ class F450Plant:
         its run exactly."""
         p = self.params
         noise_seq, wind_seq = np.random.SeedSequence(self.seed).spawn(2)
-        self._rng = np.random.default_rng(noise_seq)
+        self._noise = WhiteNoise(self._noise_sigma, np.random.default_rng(noise_seq)) \
+            if self._noise_sigma is not None else None
         self._wind.reset(np.random.default_rng(wind_seq))
         hover = min(max(math.sqrt(p.mass_kg * p.gravity_mps2 / (4.0 * p.rotor_thrust_coeff_n_per_rad2_s2)),
                         p.rotor_speed_min_rad_s), p.rotor_speed_max_rad_s)
@@ -151,10 +153,7 @@ class F450Plant:
 
     def measured_state(self) -> VehicleState:
         truth = self.true_state()
-        if self._noise_sigma is None:
-            return truth
-        noisy = np.asarray(truth.as_tuple()) + self._rng.standard_normal(12) * self._noise_sigma
-        return VehicleState(*noisy.tolist())
+        return truth if self._noise is None else self._noise.added_to(truth.as_tuple())
 
     def applied_input(self) -> ControlInput:
         """``U`` the rotors produce at the current rotor speeds under the current motor faults (computed

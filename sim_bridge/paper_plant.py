@@ -24,6 +24,7 @@ from rasmc_offboard.core.types import ControlInput, VehicleState
 from sim_bridge.compiled import kernel
 from sim_bridge.jit import without_blas_search
 from sim_bridge.perturbations import Perturbations
+from sim_bridge.white_noise import WhiteNoise
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
 
@@ -50,7 +51,8 @@ class PaperPlant:
         n = self.noise  # per-state standard deviations, built once: measured_state runs every control step
         self._noise_sigma = (np.repeat([n.position_m, n.velocity_mps, n.attitude_rad, n.rate_rad_s], 3)
                              if n is not None else None)
-        self._rng = np.random.default_rng(seed)
+        self._noise = WhiteNoise(self._noise_sigma, np.random.default_rng(seed)) \
+            if self._noise_sigma is not None else None
         self._p = np.array([params.mass_kg, *params.inertia_kgm2, *params.drag_translational_ns_m,
                             *params.drag_rotational_nms_rad, params.gravity_mps2])
         self._s = np.zeros(12)
@@ -97,9 +99,9 @@ class PaperPlant:
         return self._truth
 
     def measured_state(self) -> VehicleState:
-        if self._noise_sigma is None:
+        if self._noise is None:
             return self.true_state()
-        return VehicleState(*(self._s + self._rng.standard_normal(12) * self._noise_sigma).tolist())
+        return self._noise.added_to(self._s.tolist())
 
     def applied_input(self) -> ControlInput:
         return ControlInput(*self._applied.tolist())

@@ -33,6 +33,7 @@ from rasmc_offboard.core.types import ControlInput, VehicleState
 from sim_bridge.mixer import X_LAYOUT, Mixer
 from sim_bridge.perturbations import Perturbations, motor_effects
 from sim_bridge.plant import PlantConfigError
+from sim_bridge.white_noise import WhiteNoise
 from sim_bridge.wind import WindField
 
 MISSING = "the rotorpy plant needs rotorpy: pip install 'rasmc-offboard[rotorpy]'"
@@ -185,7 +186,8 @@ class RotorpyPlant:
     def reset(self, position: tuple[float, float, float] = (0.0, 0.0, 0.0), yaw: float = 0.0) -> None:
         """At rest, level, heading ``yaw``, rotors at hover speed; generators reseeded (a reset repeats its run)."""
         noise_seq, wind_seq = np.random.SeedSequence(self.seed).spawn(2)
-        self._rng = np.random.default_rng(noise_seq)
+        self._noise = WhiteNoise(self._noise_sigma, np.random.default_rng(noise_seq)) \
+            if self._noise_sigma is not None else None
         self._scenario_wind.reset(np.random.default_rng(wind_seq))
         hover = hover_speed(self.quad, self.params.gravity_mps2)
         self.t = 0.0
@@ -223,10 +225,7 @@ class RotorpyPlant:
 
     def measured_state(self) -> VehicleState:
         truth = self.true_state()
-        if self._noise_sigma is None:
-            return truth
-        noisy = np.asarray(truth.as_tuple()) + self._rng.standard_normal(12) * self._noise_sigma
-        return VehicleState(*noisy.tolist())
+        return truth if self._noise is None else self._noise.added_to(truth.as_tuple())
 
     def _apply_motor_faults(self, commands: np.ndarray) -> np.ndarray:
         """Set the faulted rotors' thrust scale and offset in the vehicle; return the speed commands they get."""

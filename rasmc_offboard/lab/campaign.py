@@ -54,7 +54,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import operator
 import os
 import time
 from collections.abc import Sequence
@@ -73,6 +72,7 @@ from rasmc_offboard.lab import metrics
 from rasmc_offboard.lab.executors import chunks_of, map_chunks
 from rasmc_offboard.lab.flight_record import FlightRecord
 from rasmc_offboard.lab.offline import Progress, run_offline, steps_per
+from sim_bridge.white_noise import WhiteNoise
 
 # Success criterion.
 ERROR_MAX_M = 0.3  # paper Sec. 4.2: the safety threshold of its motor-loss test
@@ -134,33 +134,21 @@ class Draw:
 class Sensor:
     """What the controller sees: the plant's state plus white noise, ``periods`` attitude periods late.
 
-    The noise is the plant's own model (``measured_state``: true state + N(0, sigma) per component,
-    per sample), drawn here from the run's generator in blocks: through the plant it costs 11 us a
-    sample, a fifth of a paper-plant run. The delay is a ring buffer of measured states, started full
-    of the first one (the vehicle was at rest there before time 0).
+    The noise is the plant's own model and code (``sim_bridge/white_noise.py``: true state + N(0, sigma)
+    per component, per sample), drawn here from the run's generator, so that the run need not ask the
+    plant for it. The delay is a ring buffer of measured states, started full of the first one (the
+    vehicle was at rest there before time 0).
     """
 
-    __slots__ = ("_block", "_buffer", "_i", "_j", "_rng", "_sigma")
-
-    BLOCK = 1024
+    __slots__ = ("_buffer", "_i", "_noise")
 
     def __init__(self, sigma: Sequence[float], periods: int, rng: np.random.Generator) -> None:
-        self._sigma = np.asarray(sigma, dtype=float)
-        self._rng = rng
-        self._block: list[list[float]] = []
-        self._j = 0
+        self._noise = WhiteNoise(sigma, rng) if any(sigma) else None
         self._buffer: list[VehicleState] = []
         self._i = periods
 
     def _noisy(self, state: VehicleState) -> VehicleState:
-        if not self._sigma.any():
-            return state
-        if self._j == len(self._block):
-            self._block = (self._rng.standard_normal((self.BLOCK, 12)) * self._sigma).tolist()
-            self._j = 0
-        row = self._block[self._j]
-        self._j += 1
-        return VehicleState(*map(operator.add, state.as_tuple(), row))
+        return state if self._noise is None else self._noise.added_to(state.as_tuple())
 
     def __call__(self, state: VehicleState) -> VehicleState:
         state = self._noisy(state)
