@@ -4,6 +4,8 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 KERNELS := $(VENV)/.kernels
+BYTECODE := $(VENV)/.bytecode
+SOURCES := $(shell find rasmc_offboard sim_bridge -name '*.py')
 
 .PHONY: test demo lint bench clean
 
@@ -19,26 +21,35 @@ $(KERNELS): $(STAMP) sim_bridge/kernels.py
 	$(BIN)/python -m sim_bridge.compiled
 	touch $(KERNELS)
 
-test: $(KERNELS)
+# Our own modules' bytecode. pip writes it for what it installs, but not for an editable install, and where
+# PYTHONDONTWRITEBYTECODE is set (CI here) each process that imports the node or the bridge compiled about 50
+# modules from source, 0.15 s of every start (docs/speed.md). Python checks each file's timestamp, so a
+# stale one is never used; this rule rewrites what changed.
+$(BYTECODE): $(STAMP) $(SOURCES)
+	$(BIN)/python -m compileall -q rasmc_offboard sim_bridge
+	touch $(BYTECODE)
+
+test: $(KERNELS) $(BYTECODE)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
-demo: $(KERNELS)
+demo: $(KERNELS) $(BYTECODE)
 	$(BIN)/python -m rasmc_offboard.lab.demo
 
-bench: $(KERNELS)
+bench: $(KERNELS) $(BYTECODE)
 	$(BIN)/rasmc-offboard bench --json out/bench.json
 
 .PHONY: results
-results: $(KERNELS)
+results: $(KERNELS) $(BYTECODE)
 	$(BIN)/python -m rasmc_offboard.lab.results_doc
 
 # Opt-in, not part of `make test` or .ci/run: the node against real ArduCopter and PX4 SITL, in real
 # time (about 20 min). ARDUPILOT_DIR and PX4_DIR name the built trees; a missing one skips its tests
 # and says how to build it (docs/real-sitl.md). Run it in its own network namespace on a shared machine.
 .PHONY: test-real-sitl
-test-real-sitl: $(KERNELS)
-	$(BIN)/python -m pytest -v -rs tests_real_sitl
+# ARGS: more pytest options, e.g. ARGS="-k node_that_dies -rP" (-rP shows what passed tests printed)
+test-real-sitl: $(KERNELS) $(BYTECODE)
+	$(BIN)/python -m pytest -v -rs $(ARGS) tests_real_sitl
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

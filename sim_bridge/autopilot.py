@@ -13,7 +13,8 @@ behaviour follows PX4 (or ArduPilot Copter with that personality) where a client
 - OFFBOARD (PX4): entered only while the last setpoint is younger than ``COM_OF_LOSS_T`` (PX4's
   ``offboard_control_mode`` freshness check; there is no "one second of stream" rule, whatever
   older notes say); left after ``COM_OF_LOSS_T`` without one, for the mode ``COM_OBL_RC_ACT``
-  names. Every DO_SET_MODE is answered twice, ACCEPTED and then the result, as real PX4 does.
+  names, or with no RC for its manual fallbacks, ``NAV_RCL_ACT``'s (``core.modes.px4_offboard_loss_action``).
+  Every DO_SET_MODE is answered twice, ACCEPTED and then the result, as real PX4 does.
   Disarmed, PX4 returns to the mode the user (a DO_SET_MODE, SET_MODE or the RC) last chose, of those
   that can arm (not AUTO.LAND or AUTO.RTL).
   SET_ACTUATOR_CONTROL_TARGET acts only when the bridge announces PX4 <= 1.13 (``--px4-version``);
@@ -43,10 +44,12 @@ perturbations are offset to match however often the ground resets the plant.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 from rasmc_offboard.core.controllers.base import ThrustLimits, clamp, wrap_pi
 from rasmc_offboard.core.controllers.pid import PidAttitude, PidPosition
+from rasmc_offboard.core.modes import px4_offboard_loss_action
 from rasmc_offboard.core.profile import Profile
 from rasmc_offboard.core.scenario import Scenario
 from rasmc_offboard.core.types import AttitudeTarget, ControlInput, Reference, VehicleState
@@ -62,6 +65,7 @@ from sim_bridge.px4_takeoff import Px4Takeoff, TakeoffLimits
 # MAV_RESULT
 ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
 FORCE_MAGIC = 21196
+MAV_TYPE_ONBOARD_CONTROLLER = 18
 
 OFFBOARD_MAX_GAP_S = 0.5  # a gap longer than this starts a new stream (the status JSON's stream age)
 CRASH_SPEED_MPS = 3.0  # touchdown faster than this is a hard impact
@@ -79,9 +83,6 @@ RTL_ALT_ACCEPT_M = 0.3  # Return: altitude reached within this
 RTL_HOME_REACHED_M = 0.5  # Return: over home within this
 
 LANDED_UNDEFINED, ON_GROUND, IN_AIR, TAKEOFF, LANDING = 0, 1, 2, 3, 4
-
-# COM_OBL_RC_ACT -> PX4 mode (6 Terminate and 7 Disarm are actions, not modes)
-OFFBOARD_LOSS_MODES = {0: "POSCTL", 1: "ALTCTL", 2: "MANUAL", 3: "AUTO.RTL", 4: "AUTO.LAND", 5: "AUTO.LOITER"}
 
 
 @dataclass
@@ -211,6 +212,11 @@ class Autopilot:
         self._tick = 0
         self._climb_integral = 0.0
         self._stale_hold = False
+        self._offboard_lost = False  # PX4's offboard-loss failsafe has fired for the stream that stopped
+        self._companion_heard_t: float | None = None  # the onboard computer's last HEARTBEAT, wall clock
+        self._companion_lost = False
+        # A pilot's RC exists only in a scenario with a pilot switch: PX4's manual fallbacks need one
+        self.rc_present = scenario.pilot_switch is not None
         self.state = plant.measured_state()
         # A mode change since the link last looked: an extra HEARTBEAT, as ArduCopter sends one
         # (Copter::set_mode, mode.cpp). PX4 sends none: its HEARTBEAT is a constant 1 Hz stream
@@ -256,6 +262,23 @@ class Autopilot:
         """A STATUSTEXT for every link (and an event): what PX4 or ArduPilot would tell a ground station."""
         self.statustexts.append((severity, text))
         self._event(f"said: {text}")
+
+    def heard_heartbeat(self, mav_type: int) -> None:
+        """An onboard computer's HEARTBEAT (MAV_TYPE_ONBOARD_CONTROLLER, the node's): PX4 says when they stop
+        for ``COM_OBC_LOSS_T`` and when they come back (``Commander.cpp``; no failsafe of its own). On the wall
+        clock, as a ground station's: a node beats once a wall second while a lockstep flight runs faster."""
+        if mav_type != MAV_TYPE_ONBOARD_CONTROLLER or not self.personality.is_px4:
+            return
+        if self._companion_lost:
+            self._companion_lost = False
+            self.say(6, "Onboard controller regained")
+        self._companion_heard_t = time.monotonic()
+
+    def _watch_companion(self) -> None:
+        heard = self._companion_heard_t
+        if heard is not None and not self._companion_lost and time.monotonic() - heard > self.params["COM_OBC_LOSS_T"]:
+            self._companion_lost = True
+            self.say(2, "Connection to mission computer lost")
 
     def _event(self, text: str) -> None:
         self.counters.events.append(f"{self.t:.3f} {text}")
@@ -516,20 +539,15 @@ class Autopilot:
 
     def _failsafes(self) -> None:
         now = self.t
+        self._watch_companion()
         in_offboard = self.mode.behaviour == Behaviour.OFFBOARD and self.activity == Behaviour.OFFBOARD
         # PX4 >= 1.14 fails safe only armed: disarmed, SIH stayed in OFFBOARD with no stream
         if in_offboard and self.personality.is_px4 and (self.armed or not self.px4_user_mode_intention):
             last = self.setpoint_t
-            if last is None or now - last > self.params["COM_OF_LOSS_T"]:
-                self.counters.failsafes += 1
-                action = int(self.params["COM_OBL_RC_ACT"])
-                if action == 6:
-                    self._crash("flight termination (offboard loss)")
-                elif action == 7:
-                    self.disarm(True, "offboard loss")
-                    self._enter(self.personality.by_name("AUTO.LOITER"), "offboard loss: disarm")
-                else:
-                    self._enter(self.personality.by_name(OFFBOARD_LOSS_MODES[action]), "offboard loss")
+            stale = last is None or now - last > self.params["COM_OF_LOSS_T"]
+            if stale and not self._offboard_lost:
+                self._offboard_loss()
+            self._offboard_lost = stale
         if self.armed and not self.ever_airborne:
             limit = self.params["COM_DISARM_PRFLT"] if self.personality.is_px4 else 15.0
             if limit > 0 and now - self.armed_at > limit:
@@ -544,6 +562,25 @@ class Autopilot:
                 self._crash("attitude failure (tipped over)")
         else:
             self._tip_since = None
+
+    def _offboard_loss(self) -> None:
+        """PX4's offboard-loss failsafe, once per loss (``px4_offboard_loss_action``). With no action PX4 stays
+        in OFFBOARD and the bridge flies the last setpoint on (real SIH, bench parameters, 10 s after the node was
+        killed: from 0.1 m higher and 1.7 m away to 2.9 m lower and 9.2 m away; README "A node that dies")."""
+        self.counters.failsafes += 1
+        action = px4_offboard_loss_action(int(self.params["COM_OBL_RC_ACT"]), int(self.params["NAV_RCL_ACT"]),
+                                          self.rc_present)
+        if action is None:
+            self._event("offboard loss: no failsafe action (NAV_RCL_ACT 0, no RC), staying in OFFBOARD")
+            return
+        self.say(2, "Failsafe activated")  # MAV_SEVERITY_CRITICAL, as PX4's
+        if action == "terminate":
+            self._crash("flight termination (offboard loss)")
+        elif action == "disarm":
+            self.disarm(True, "offboard loss")
+            self._enter(self.personality.by_name("AUTO.LOITER"), "offboard loss: disarm")
+        else:
+            self._enter(self.personality.by_name(action), "offboard loss")
 
     def _crash(self, why: str) -> None:
         if not self.crashed:
@@ -732,7 +769,7 @@ class Autopilot:
         self._rtl_alt = self._return_altitude(st)
         self._rtl_phase = "climb" if st.z - self.ground_z < self._rtl_alt - RTL_ALT_ACCEPT_M else "move"
         home_amsl = HOME_ALT_M + self.ground_z
-        self.say(6, f"Return: start return at {math.ceil(home_amsl + self._rtl_alt)} m "
+        self.say(6, f"RTL: start return at {math.ceil(home_amsl + self._rtl_alt)} m "
                     f"({math.ceil(self._rtl_alt)} m above destination)")
 
     def _fly_return(self, t: float, st: VehicleState) -> ControlInput:
@@ -757,13 +794,13 @@ class Autopilot:
             if st.z - loiter < RTL_ALT_ACCEPT_M:
                 phase, self._rtl_hold_since = "hold", self.t
                 if self.params["RTL_LAND_DELAY"] < 0:
-                    self.say(6, "Return: completed, loitering")
+                    self.say(6, "RTL: completed, loitering")
         if phase == "hold" and self.params["RTL_LAND_DELAY"] >= 0 \
                 and self.t - self._rtl_hold_since >= self.params["RTL_LAND_DELAY"]:
             phase = "land"
             self.activity = Behaviour.LAND  # the mode stays AUTO.RTL; the vehicle lands as in AUTO.LAND
             self.hold_ref = Reference(hx, hy, st.z, psi=self.hold_ref.psi)
-            self.say(6, "Return: land at destination")
+            self.say(6, "RTL: land at destination")
             self._event("return: landing")
         if phase != self._rtl_phase:
             self._event(f"return: {phase}")

@@ -86,7 +86,7 @@ class Handlers:
             "SET_MODE": self._set_mode_msg,
             "TIMESYNC": self._timesync,
             "PING": self._ping,
-            "HEARTBEAT": lambda m, ep, _: ep.heard_heartbeat(m.type),
+            "HEARTBEAT": self._heartbeat,
             "MISSION_REQUEST_LIST": self._mission_request_list,
             "MISSION_COUNT": self._mission_count,
             "MISSION_CLEAR_ALL": self._mission_clear_all,
@@ -446,6 +446,10 @@ class Handlers:
     def _timesync(self, m: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int]) -> None:
         if m.tc1 == 0:
             self._send(ep, mavlink.MAVLink_timesync_message(round(self.ap.t * 1e9), m.ts1), addr)
+
+    def _heartbeat(self, m: mavlink.MAVLink_message, ep: Endpoint, _addr: tuple[str, int]) -> None:
+        ep.heard_heartbeat(m.type)
+        self.ap.heard_heartbeat(m.type)
 
     def _ping(self, m: mavlink.MAVLink_message, ep: Endpoint, addr: tuple[str, int]) -> None:
         if m.target_system == 0:

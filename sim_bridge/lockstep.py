@@ -9,8 +9,8 @@ same with an example):
    rate is not a whole number of physics steps and milliseconds, or when another client is
    attached; UNSUPPORTED when the bridge runs in real time (so does a real PX4, so a node
    that always tries to attach falls back to real time by itself). ``param1 = 0`` detaches.
-   The attached client may attach again with another rate (the node does, to watch a landing
-   at ``LOCKSTEP_MONITOR_HZ``): the tick pending then is still answered as usual, and the next
+   The attached client may attach again with another rate (the node does, to watch a takeoff
+   or a landing at ``LOCKSTEP_MONITOR_HZ``): the tick pending then is still answered as usual, and the next
    tick is the next multiple of the new period.
 2. Ticks. From then on simulated time moves in ticks of ``1/R`` s. At each tick ``T`` (ms
    since boot) the bridge sends, to that client's link, ``LOCAL_POSITION_NED`` and then

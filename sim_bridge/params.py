@@ -32,12 +32,15 @@ class ParamSpec:
 def _px4_specs(hover_thrust: float) -> tuple[ParamSpec, ...]:
     return (
         ParamSpec("COM_OF_LOSS_T", 1.0, False, 0.0, 60.0, "offboard loss timeout, s"),
+        ParamSpec("COM_OBC_LOSS_T", 5.0, False, 0.0, 60.0, "onboard computer's HEARTBEAT lost after, s (a message)"),
         # 4, as real PX4 SIH reports (PX4's generic default is 6.5): the bridge's attitude response is
         # calibrated against SIH's (tests/data/real_sitl), so the parameter the node reads matches it too.
         ParamSpec("MC_ROLL_P", 4.0, False, 0.0, 12.0, "attitude P, 1/s (read-only: the profile sets the inner loop)"),
         ParamSpec("MC_PITCH_P", 4.0, False, 0.0, 12.0, "attitude P, 1/s (read-only here)"),
-        ParamSpec("COM_OBL_RC_ACT", 0, True, 0, 7, "offboard loss action: 0 Position 1 Altitude 2 Manual "
-                                                   "3 Return 4 Land 5 Hold 6 Terminate 7 Disarm"),
+        ParamSpec("COM_OBL_RC_ACT", 0, True, 0, 7, "offboard loss action: 0 Position 1 Altitude 2 Stabilized "
+                                                   "3 Return 4 Land 5 Hold 6 Terminate 7 Disarm (0-2 need an RC)"),
+        ParamSpec("NAV_RCL_ACT", 2, True, 0, 6, "RC loss action, also offboard loss's without an RC: 0 none "
+                                                "1 Hold 2 Return 3 Land 5 Terminate 6 Disarm"),
         ParamSpec("MPC_THR_HOVER", hover_thrust, False, 0.1, 0.8, "hover thrust (the plant's true value)"),
         ParamSpec("SYS_FAILURE_EN", 0, True, 0, 1, "enable MAV_CMD_INJECT_FAILURE"),
         ParamSpec("MIS_TAKEOFF_ALT", 2.5, False, 0.0, 80.0, "takeoff altitude above home, m"),

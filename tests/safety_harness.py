@@ -265,8 +265,9 @@ class NodeFlights:
     def fly(self, instance: int, scenario: str, *, profile: str = "paper_tuned", bridge_scenario: str | None = None,
             node_args: tuple[str, ...] = (), bridge_args: tuple[str, ...] = (), realtime: bool = False,
             bug: str = "", setup: Callable[[Relay], None] | None = None, deadline_s: float = 45.0,
-            **relay_kw: Any) -> Flight:
-        """Fly the node (``--auto``) against a bridge through a relay; see the module docstring."""
+            linger_s: float = 0.0, **relay_kw: Any) -> Flight:
+        """Fly the node (``--auto``) against a bridge through a relay; see the module docstring.
+        ``linger_s``: the bridge flies on that long after the node exited (what the autopilot does then)."""
         tmp = self.tmp_path / f"flight{instance}"
         tmp.mkdir(parents=True, exist_ok=True)
         scenario_path = _write(tmp, "scenario.yaml", scenario)
@@ -299,6 +300,7 @@ class NodeFlights:
                     output, _ = node.communicate()
                     pytest.fail(f"the node was still running after {deadline_s:g} s (a safety mechanism that never "
                                 f"fired?); last output: {output[-2000:]}")
+                time.sleep(linger_s)
             finally:
                 relay.close()
         logs = sorted(log_dir.glob("*.jsonl"))

@@ -229,7 +229,7 @@ def test_px4_return_climbs_flies_home_and_lands_in_auto_rtl_then_disarms() -> No
                     break
                 modes.add(c.mode())
             # 6 m from home is inside NAV_ACC_RAD (10 m): the return altitude is twice the distance, 12 m
-            assert "Return: start return at 500 m (12 m above destination)" in c.statustext
+            assert "RTL: start return at 500 m (12 m above destination)" in c.statustext
             assert not c.armed() and modes == {RTL}  # never AUTO.LAND: PX4 lands inside Return
             # disarmed, back in the user's last mode that can arm (Return cannot): as real PX4 sat after a flight
             assert c.mode() == OFFBOARD
@@ -237,7 +237,7 @@ def test_px4_return_climbs_flies_home_and_lands_in_auto_rtl_then_disarms() -> No
             assert track[top][1] == pytest.approx(2.0 * distance, abs=0.3)
             assert track[top][0] > 5.0  # climbed where it was before it flew home
             assert track[-1][0] < 0.5 and track[-1][1] < 0.05  # landed on home
-            assert "Return: land at destination" in c.statustext
+            assert "RTL: land at destination" in c.statustext
         finally:
             c.close()
 
@@ -245,11 +245,11 @@ def test_px4_return_climbs_flies_home_and_lands_in_auto_rtl_then_disarms() -> No
 def test_statustext_longer_than_one_message_comes_in_chunks() -> None:
     from sim_bridge.telemetry import statustext_messages
 
-    text = "Return: start return at 500 m (12 m above destination)"
+    text = "RTL: start return at 500 m (12 m above destination)"
     chunks = statustext_messages(6, text, 7)
     assert len(chunks) == 2 and {m.id for m in chunks} == {7} and [m.chunk_seq for m in chunks] == [0, 1]
     assert "".join(m.text for m in chunks) == text
-    (short,) = statustext_messages(6, "Return: land at destination", 8)
+    (short,) = statustext_messages(6, "RTL: land at destination", 8)
     assert short.id == 0
     exact = statustext_messages(2, "x" * 100, 9)  # the last chunk full: an empty one says it was the last
     assert [len(m.text) for m in exact] == [50, 50, 0]

@@ -132,6 +132,20 @@ def test_profile_inheritance_overrides_and_detects_cycles(tmp_path: Path) -> Non
         load_profile(str(loop))
 
 
+def test_a_directory_named_like_a_profile_or_scenario_does_not_hide_it(tmp_path: Path,
+                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """``sitl --out f450`` or ``--out motor_loss_30`` makes such a directory, and the next run from there read
+    ``--config f450`` as that directory ("f450: cannot read: Is a directory"). A name is a path only when it
+    names a file (or ends in .yaml)."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "f450").mkdir()
+    (tmp_path / "motor_loss_30").mkdir()
+    assert load_profile("f450").name == load_profile(str(CONFIG_DIR / "f450.yaml")).name
+    assert load_scenario("motor_loss_30").name == "motor_loss_30"
+    (tmp_path / "mine").write_text("base: f450\nname: mine\n")  # a file without a suffix is still a path
+    assert load_profile("mine").name == "mine"
+
+
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "rasmc_offboard.cli", *args], capture_output=True, text=True,
                           timeout=120)

@@ -96,6 +96,34 @@ def test_message_ids_outside_the_dialect_are_counted_apart_from_garbage() -> Non
     assert stats.rejected_frames >= 1 and stats.frames_in == 1
 
 
+@pytest.mark.parametrize(("autopilot", "height", "watched"), [
+    ("px4", 2.5, ["arm", "home position", "takeoff to 2.5 m", "proof of life"]),
+    ("px4", 0.0, ["arm", "proof of life"]),
+    ("ardupilot", 2.5, ["mode GUIDED", "arm", "takeoff to 2.5 m"]),
+    ("ardupilot", 0.0, []),  # GUIDED_NOGPS first, then armed in it: the node flies from the start
+])
+def test_the_autopilot_flies_itself_until_the_step_that_asks_for_the_nodes_mode(
+        tmp_path: Path, autopilot: str, height: float, watched: list[str]) -> None:
+    """What the node only watches in lockstep at the monitor rate (node.py: ``_match_tick_rate``)."""
+    async def run() -> tuple[bool, list[str]]:
+        log = FlightLog(tmp_path / "log.jsonl", {"scenario": "t"})
+        client = AutopilotClient(Sent(), autopilot, 1, 1)
+        takeoff = AutoTakeoff(client, autopilot, height, TelemetryFilter(), lambda: 0.0, log)
+        before = takeoff.autopilot_flies  # waiting to be healthy: no mission yet
+        takeoff.mission = auto_mission(client, autopilot, height, lambda: 0.0, lambda: 0.0, lambda: 0.0)
+        flies = []
+        while not takeoff.mission.finished:
+            if takeoff.autopilot_flies:
+                flies.append(takeoff.mission.current or "")
+            takeoff.mission.index += 1
+        assert not takeoff.autopilot_flies  # the mission is done: the node is in control
+        log.close()
+        return before, flies
+
+    before, flies = asyncio.run(run())
+    assert before and flies == watched
+
+
 def test_auto_takeoff_refuses_a_vehicle_in_the_air_and_measures_the_ground_before_arming(tmp_path: Path) -> None:
     async def run() -> tuple[str | None, str | None, float | None, bool, list[tuple[int, float, float]]]:
         log = FlightLog(tmp_path / "log.jsonl", {"scenario": "t"})

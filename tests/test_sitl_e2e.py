@@ -53,18 +53,25 @@ def test_paper_helix_over_mavlink_matches_the_offline_run(tmp_path: Path) -> Non
     assert flown["link"]["unread_skipped"] > 0 and flown["link"]["rejected_frames"] == 0
     assert Path(flown["logs"]["tlog"]).stat().st_size > 0
     assert flown["cpu"] is None or flown["cpu"] in os.sched_getaffinity(0)
-    # The landing is watched at the monitor rate (docs/lockstep.md), and no tick is lost in the switch.
+    # PX4's own takeoff and the landing are watched at the monitor rate (docs/lockstep.md), the node's mode
+    # is asked for at the control rate, and no tick is lost in the switches.
     lock = flown["bridge"]["lockstep"]
     # every tick answered, but perhaps the last: the node may detach before it comes
     assert lock["timeouts"] == 0 and lock["stale_answers"] == 0 and lock["ticks"] - 1 <= lock["answered"], lock
-    events = [e for e in read_flight_log(flown["logs"]["flight_log"]).events if e["event"] == "timing"]
-    assert [e["control_hz"] for e in events] == [200.0, LOCKSTEP_MONITOR_HZ], events
+    log = read_flight_log(flown["logs"]["flight_log"])
+    timing = [e for e in log.events if e["event"] == "timing"]
+    assert [e["control_hz"] for e in timing] == [200.0, LOCKSTEP_MONITOR_HZ, 200.0, LOCKSTEP_MONITOR_HZ], timing
+    steps = [e for e in log.events if e["event"] in ("mission_step", "timing")]
+    asked_at = steps.index(timing[2])
+    assert steps[asked_at - 1]["step"] == "proof of life" and steps[asked_at + 1]["step"] == "mode OFFBOARD", steps
     sim_s = flown["bridge"]["sim_time_s"]
     (land,) = [e for e in flown["bridge"]["events"] if "mode AUTO.LAND" in e]
     landing_s = sim_s - float(land.split()[0])  # from the LAND command to the end
-    assert landing_s > 10.0, flown["bridge"]["events"]
+    asked_s = timing[2]["time_boot_ms"] / 1000.0  # arming and the proof of life: paper_helix starts on the ground
+    assert landing_s > 10.0 and asked_s > 0.5, (flown["bridge"]["events"], timing)
     at_full_rate = sim_s * 200.0
-    assert lock["ticks"] < at_full_rate - landing_s * (200.0 - LOCKSTEP_MONITOR_HZ) * 0.9, (lock, sim_s, landing_s)
+    watched_s = landing_s + asked_s
+    assert lock["ticks"] < at_full_rate - watched_s * (200.0 - LOCKSTEP_MONITOR_HZ) * 0.9, (lock, sim_s, watched_s)
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="CPU affinity is Linux's")

@@ -17,6 +17,7 @@ from pathlib import Path
 import yaml
 
 from rasmc_offboard.onboard import exit_codes
+from tests_real_sitl.pilot import Pilot
 
 NODE = Path(sys.executable).with_name("rasmc-offboard")
 START_HEIGHT_M = 2.5
@@ -129,6 +130,24 @@ def assert_log_stopped(node: Node, code: int) -> None:
     assert summary["logs"]["flight_log_rows_lost"] > 100, summary["logs"]
     assert "stopped at row" in node.err_path.read_text()
     assert node.steps(), "the log keeps what reached it"
+
+
+def restarted_node(tmp: Path, url: str, autopilot: str, *extra: str, controller: str = "rasmc") -> Node:
+    """A second node on the same vehicle, as systemd starts one after the first died: a 15 s hover."""
+    again = tmp / "restarted"
+    again.mkdir()
+    return Node(again, url, autopilot, scenario(again, f"{autopilot}_restarted", "hover", 15.0), *extra,
+                controller=controller)
+
+
+def assert_restarted_node_held(pilot: Pilot, node: Node, found_in: str, hold: str) -> None:
+    """It found the vehicle in ``found_in`` and asked ``hold``; stopped, it exits as SIGTERM says and leaves the
+    vehicle holding."""
+    (found,) = node.events("found_in_node_mode")
+    assert found["mode"] == found_in and found["asked"] == hold, found
+    node.terminate()
+    assert node.wait(15.0) == 128 + signal.SIGTERM, node.summary
+    assert pilot.mode == hold
 
 
 def tracking_errors(steps: list[dict], after_s: float = 0.0) -> list[float]:

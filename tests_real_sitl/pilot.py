@@ -51,6 +51,7 @@ class Pilot:
         self.acks: list[tuple[int, int]] = []
         self.modes_seen: list[tuple[float, str]] = []
         self.rc_mid = autopilot == "ardupilot"  # sticks centred, as a pilot's transmitter would hold them
+        self.joystick = False  # PX4: MANUAL_CONTROL at 10 Hz, sticks centred (an RC as PX4 sees one; COM_RC_IN_MODE 1)
         self.ground = math.nan  # altitude where the vehicle stood before its last takeoff
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._receive, daemon=True)
@@ -65,9 +66,12 @@ class Pilot:
         self.conn.close()
 
     def _receive(self) -> None:
-        next_beat = 0.0
+        next_beat = next_stick = 0.0
         while not self._stop.is_set():
             now = time.monotonic()
+            if self.joystick and now >= next_stick:  # within PX4's COM_RC_LOSS_T (0.5 s)
+                next_stick = now + 0.1
+                self.conn.mav.manual_control_send(1, 0, 0, 500, 0, 0)
             if now >= next_beat:  # PX4 answers on its GCS port only once a ground station has spoken
                 next_beat = now + 0.5
                 self.conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
@@ -134,6 +138,19 @@ class Pilot:
     def speed(self) -> float:
         p = self.position
         return math.sqrt(p.vx**2 + p.vy**2 + p.vz**2) if p is not None else math.nan
+
+    def motion(self, seconds: float) -> tuple[float, float]:
+        """Watched for ``seconds``: the largest height change and the largest distance across (m) from where
+        the vehicle was at the start."""
+        z0, (x0, y0) = self.altitude, self.xy
+        end = time.monotonic() + seconds
+        worst_z = worst_xy = 0.0
+        while time.monotonic() < end:
+            x, y = self.xy
+            worst_z = max(worst_z, abs(self.altitude - z0))
+            worst_xy = max(worst_xy, math.hypot(x - x0, y - y0))
+            time.sleep(0.1)
+        return worst_z, worst_xy
 
     def wait(self, what: str, cond: Callable[[], bool], timeout_s: float) -> None:
         deadline = time.monotonic() + timeout_s

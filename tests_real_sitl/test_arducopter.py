@@ -15,7 +15,17 @@ import pytest
 
 from rasmc_offboard.onboard import exit_codes
 from tests_real_sitl.conftest import Sitl
-from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, assert_log_stopped, rms, scenario, tracking_errors
+from tests_real_sitl.flight import (
+    START_HEIGHT_M,
+    LinkCutter,
+    Node,
+    assert_log_stopped,
+    assert_restarted_node_held,
+    restarted_node,
+    rms,
+    scenario,
+    tracking_errors,
+)
 from tests_real_sitl.pilot import Pilot
 
 HOLDING = {"LOITER", "BRAKE", "POSHOLD", "GUIDED"}  # modes in which ArduCopter holds position on its own
@@ -29,16 +39,17 @@ def take_off_and_start_node(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str 
                 "--setpoint", setpoint, controller=controller)
 
 
+def give_control(pilot: Pilot, node: Node, then_s: float = 5.0) -> None:
+    """The pilot selects GUIDED_NOGPS once the node streams, and the node flies ``then_s`` in control."""
+    time.sleep(3.0)  # the node connects and starts its proof of life
+    pilot.set_mode("GUIDED_NOGPS")
+    node.wait_event("control_start", 5.0)
+    time.sleep(then_s)
+
+
 def assert_still(pilot: Pilot, seconds: float, why: str) -> None:
     """The vehicle neither climbs nor drifts for ``seconds`` (it is holding on its own)."""
-    z0, (x0, y0) = pilot.altitude, pilot.xy
-    end = time.monotonic() + seconds
-    worst_z = worst_xy = 0.0
-    while time.monotonic() < end:
-        x, y = pilot.xy
-        worst_z = max(worst_z, abs(pilot.altitude - z0))
-        worst_xy = max(worst_xy, ((x - x0) ** 2 + (y - y0) ** 2) ** 0.5)
-        time.sleep(0.1)
+    worst_z, worst_xy = pilot.motion(seconds)
     assert worst_z < 0.3 and worst_xy < 0.5, f"{why}: moved {worst_z:.2f} m vertically, {worst_xy:.2f} m across"
 
 
@@ -73,10 +84,7 @@ def test_pilot_override_stops_the_node(arducopter, tmp_path: Path) -> None:
     sitl, pilot = arducopter
     node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
     try:
-        time.sleep(3.0)
-        pilot.set_mode("GUIDED_NOGPS")
-        node.wait_event("control_start", 5.0)
-        time.sleep(5.0)
+        give_control(pilot, node)
         pilot.set_mode("LOITER")
         node.wait_event("pilot_override", 2.0)
         assert_still(pilot, 5.0, "in LOITER after the pilot took over")
@@ -91,10 +99,7 @@ def test_telemetry_loss_hands_back_to_a_hold(arducopter, tmp_path: Path) -> None
     relay = LinkCutter("tcp", 5772, 5762)  # node -> relay (5772) -> SERIAL1 (5762)
     node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0, url="tcp://127.0.0.1:5772")
     try:
-        time.sleep(3.0)
-        pilot.set_mode("GUIDED_NOGPS")
-        node.wait_event("control_start", 5.0)
-        time.sleep(5.0)
+        give_control(pilot, node)
         relay.cut = True
         failsafe = node.wait_event("failsafe", 3.0)
         assert "telemetry" in str(failsafe.get("reason")), failsafe
@@ -112,10 +117,7 @@ def test_a_signal_hands_back_and_exits_cleanly(arducopter, tmp_path: Path, stop:
     sitl, pilot = arducopter
     node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
     try:
-        time.sleep(3.0)
-        pilot.set_mode("GUIDED_NOGPS")
-        node.wait_event("control_start", 5.0)
-        time.sleep(5.0)
+        give_control(pilot, node)
         node.proc.send_signal(stop)
         assert node.wait(10.0) == 128 + stop, node.summary  # the documented clean stop
         assert_handed_back_holding(pilot, node)
@@ -240,3 +242,45 @@ def test_auto_circle_with_body_rate_setpoints(arducopter, tmp_path: Path, contro
     errors = tracking_errors(node.steps(), after_s=5.0)
     assert max(errors) < 0.15 and rms(errors) < 0.08, f"max {max(errors):.3f} m, rms {rms(errors):.3f} m"
     pilot.wait("landed and disarmed", lambda: not pilot.armed, 60.0)
+
+
+def test_a_node_that_dies_leaves_arducopter_level_at_its_altitude(arducopter, tmp_path: Path) -> None:
+    """SIGKILL in GUIDED_NOGPS: no mode change; GUID_TIMEOUT after the last attitude target ArduCopter holds
+    level at zero climb rate (drifting as a level vehicle does: 0.5 m in 10 s, windless; it prints how far)."""
+    sitl, pilot = arducopter
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
+    try:
+        give_control(pilot, node)
+        seen, height = len(pilot.modes_seen), pilot.altitude
+        node.proc.send_signal(signal.SIGKILL)
+        assert node.wait(5.0) == -signal.SIGKILL
+        worst_z, worst_xy = pilot.motion(10.0)
+        print(f"10 s after the kill: {pilot.mode}, height {pilot.altitude - height:+.2f} m (worst {worst_z:.2f}), "
+              f"{worst_xy:.2f} m across at most")  # README "A node that dies" (shown with -rP)
+        assert pilot.modes_seen[seen:] == [] and pilot.mode == "GUIDED_NOGPS" and pilot.armed, pilot.modes_seen[-3:]
+        assert abs(pilot.altitude - height) < 0.3, (height, pilot.altitude)
+    finally:
+        node.stop()
+
+
+def test_a_restarted_node_hands_an_orphaned_vehicle_to_loiter(arducopter, tmp_path: Path) -> None:
+    """The node dies in GUIDED_NOGPS (ArduCopter stays there, level); systemd starts it again 5 s later. The
+    new node finds the vehicle armed in GUIDED_NOGPS and asks LOITER before it streams anything."""
+    sitl, pilot = arducopter
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
+    try:
+        give_control(pilot, node)
+        node.proc.send_signal(signal.SIGKILL)
+        assert node.wait(5.0) == -signal.SIGKILL
+    finally:
+        node.stop()
+    time.sleep(5.0)
+    assert pilot.mode == "GUIDED_NOGPS"
+    restarted = restarted_node(tmp_path, sitl.node_url, "ardupilot", "--setpoint", "attitude")
+    try:
+        pilot.wait("the restarted node's LOITER", lambda: pilot.mode == "LOITER", 15.0)
+        assert pilot.armed
+        assert_still(pilot, 5.0, "in LOITER, the restarted node waiting for its pilot")
+        assert_restarted_node_held(pilot, restarted, "GUIDED_NOGPS", "LOITER")
+    finally:
+        restarted.stop()

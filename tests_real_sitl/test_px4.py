@@ -17,7 +17,17 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from rasmc_offboard.onboard import exit_codes
 from tests_real_sitl.conftest import Sitl
-from tests_real_sitl.flight import START_HEIGHT_M, LinkCutter, Node, assert_log_stopped, rms, scenario, tracking_errors
+from tests_real_sitl.flight import (
+    START_HEIGHT_M,
+    LinkCutter,
+    Node,
+    assert_log_stopped,
+    assert_restarted_node_held,
+    restarted_node,
+    rms,
+    scenario,
+    tracking_errors,
+)
 from tests_real_sitl.pilot import Pilot
 
 HOLDING = {"AUTO.LOITER", "POSCTL"}
@@ -41,14 +51,7 @@ def take_off_and_start_node(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str 
 
 def assert_still(pilot: Pilot, seconds: float, why: str, tolerance_m: float = 1.0) -> None:
     """PX4 SIH's Hold wanders up to about 0.6 m in 6 s with its simulated GPS: a take-over moves metres."""
-    z0, (x0, y0) = pilot.altitude, pilot.xy
-    end = time.monotonic() + seconds
-    worst_z = worst_xy = 0.0
-    while time.monotonic() < end:
-        x, y = pilot.xy
-        worst_z = max(worst_z, abs(pilot.altitude - z0))
-        worst_xy = max(worst_xy, ((x - x0) ** 2 + (y - y0) ** 2) ** 0.5)
-        time.sleep(0.1)
+    worst_z, worst_xy = pilot.motion(seconds)
     assert worst_z < tolerance_m and worst_xy < tolerance_m, \
         f"{why}: moved {worst_z:.2f} m vertically, {worst_xy:.2f} m across"
 
@@ -405,3 +408,83 @@ def test_auto_reports_a_vehicle_left_in_a_mode_that_cannot_arm(px4, tmp_path: Pa
     assert "Resolve system health failures first" in "".join(pilot.statustext), pilot.statustext  # in chunks
     assert node.events("autopilot_text") == [] and "the autopilot said" not in error
     assert not pilot.armed and not node.steps()
+
+
+def kill_in_offboard(pilot: Pilot, node: Node) -> tuple[int, float]:
+    """The pilot selects OFFBOARD, the node flies 5 s and is SIGKILLed; the mode changes seen by then, and when."""
+    enter_offboard(pilot, node)
+    time.sleep(5.0)
+    seen, killed = len(pilot.modes_seen), time.monotonic()
+    node.proc.send_signal(signal.SIGKILL)
+    assert node.wait(5.0) == -signal.SIGKILL
+    return seen, killed
+
+
+@pytest.mark.parametrize(("sitl_params", "then"), [({"NAV_RCL_ACT": 2}, "AUTO.RTL"), ({}, None)],
+                         ids=["rc_loss_returns", "rc_loss_disabled"])
+def test_a_node_that_dies_leaves_px4_to_its_own_failsafe(px4, tmp_path: Path, then: str | None) -> None:
+    """SIGKILL in OFFBOARD: nothing of the node hands back. With no RC, PX4's offboard-loss action (Position,
+    which needs one) becomes its RC-loss action NAV_RCL_ACT: Return for 2, PX4's default; none for the bench's
+    0, and the vehicle stays in OFFBOARD with no setpoint, as the node warned before the flight."""
+    sitl, pilot = px4
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
+    try:
+        seen, killed = kill_in_offboard(pilot, node)
+        warned = [e["what"] for e in node.events("warning") if "dies in OFFBOARD" in e["what"]]
+        if then is None:
+            height = pilot.altitude
+            worst_z, worst_xy = pilot.motion(10.0)
+            print(f"10 s after the kill: {pilot.mode}, height {pilot.altitude - height:+.2f} m (worst {worst_z:.2f}), "
+                  f"{worst_xy:.2f} m across at most")  # README "A node that dies" (shown with -rP)
+            assert pilot.modes_seen[seen:] == [] and pilot.mode == "OFFBOARD" and pilot.armed, pilot.modes_seen[-3:]
+            assert len(warned) == 1 and "NAV_RCL_ACT 0" in warned[0], warned
+            return
+        pilot.wait("PX4's failsafe", lambda: pilot.mode == then, 5.0)
+        print(f"{then} shown {pilot.modes_seen[seen][0] - killed:.2f} s after the kill")  # README (shown with -rP)
+        assert pilot.modes_seen[seen][0] - killed < 3.0  # COM_OF_LOSS_T (1 s), then a 1 Hz HEARTBEAT shows it
+        assert any("Failsafe activated" in text for text in pilot.statustext), pilot.statustext[-5:]
+        pilot.wait("Return's landing and disarm", lambda: not pilot.armed, 40.0)
+        assert warned == []
+    finally:
+        node.stop()
+
+
+@pytest.mark.parametrize("sitl_params", [{"COM_RC_IN_MODE": 1}], ids=["joystick"])
+def test_a_node_that_dies_leaves_px4_with_an_rc_in_position_mode(px4, tmp_path: Path) -> None:
+    """With manual control present (a ground station's joystick, sticks centred), COM_OBL_RC_ACT 0 is what it
+    says: Position mode, holding where it is, even with the bench's NAV_RCL_ACT 0."""
+    sitl, pilot = px4
+    pilot.joystick = True
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
+    try:
+        seen, killed = kill_in_offboard(pilot, node)
+        pilot.wait("PX4's failsafe", lambda: pilot.mode == "POSCTL", 5.0)
+        assert pilot.modes_seen[seen][0] - killed < 3.0, pilot.modes_seen[seen:]
+        time.sleep(2.0)
+        assert_still(pilot, 5.0, "in Position mode after the node died")
+        assert pilot.armed
+    finally:
+        node.stop()
+
+
+def test_a_restarted_node_hands_an_orphaned_vehicle_to_hold(px4, tmp_path: Path) -> None:
+    """The bench's NAV_RCL_ACT 0 leaves PX4 in OFFBOARD when the node dies; systemd starts it again 5 s later.
+    The new node finds the vehicle armed in OFFBOARD and asks Hold before it streams anything."""
+    sitl, pilot = px4
+    node = take_off_and_start_node(sitl, pilot, tmp_path, duration_s=30.0)
+    try:
+        seen, _ = kill_in_offboard(pilot, node)
+    finally:
+        node.stop()
+    time.sleep(5.0)
+    assert pilot.modes_seen[seen:] == [] and pilot.mode == "OFFBOARD"
+    restarted = restarted_node(tmp_path, sitl.node_url, "px4", controller=CONTROLLER)
+    try:
+        pilot.wait("the restarted node's Hold", lambda: pilot.mode == "AUTO.LOITER", 15.0)
+        handed = restarted.wait_event("handed_back", 5.0)  # on its own link's HEARTBEAT, after the pilot's
+        assert handed["mode"] == "AUTO.LOITER" and pilot.armed
+        time.sleep(2.0)  # PX4's Hold brakes on its own trajectory first
+        assert_still(pilot, 4.0, "in Hold, the restarted node waiting for its pilot")
+        assert_restarted_node_held(pilot, restarted, "OFFBOARD", "AUTO.LOITER")
+    finally:
+        restarted.stop()

@@ -248,6 +248,6 @@ def resolve_profile_path(name_or_path: str) -> Path:
     """A shipped profile name (``paper``, ``f450``) or a path to a YAML file. Here, not in ``profile``,
     so that ``sitl`` can name the bridge's profile before the controllers' modules are loaded."""
     path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml") or path.exists():
+    if path.suffix in (".yaml", ".yml") or path.is_file():
         return path
     return shipped_config_dir() / f"{name_or_path}.yaml"

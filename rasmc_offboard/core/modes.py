@@ -88,3 +88,23 @@ def hold_mode(autopilot: str) -> str:
 
 def land_mode(autopilot: str) -> str:
     return "AUTO.LAND" if autopilot == "px4" else "LAND"
+
+
+# What PX4 does when the offboard setpoints stop (commander/failsafe/failsafe.cpp, checkModeFallback):
+# COM_OBL_RC_ACT picks the action, but its three manual fallbacks need an RC, and without one PX4 takes
+# its RC-loss action NAV_RCL_ACT instead, whose 0 ("Disabled") is none at all: PX4 stays in OFFBOARD with
+# no setpoint. Flown on real PX4 SIH with no RC, the node killed in OFFBOARD (docs/real-sitl-results.md):
+# NAV_RCL_ACT 2 (PX4's default) took AUTO.RTL within 2 s; 0 stayed in OFFBOARD for the 25 s watched.
+PX4_OFFBOARD_LOSS_ACTIONS = {0: "POSCTL", 1: "ALTCTL", 2: "STABILIZED", 3: "AUTO.RTL", 4: "AUTO.LAND",
+                             5: "AUTO.LOITER", 6: "terminate", 7: "disarm"}
+PX4_RC_LOSS_ACTIONS = {1: "AUTO.LOITER", 2: "AUTO.RTL", 3: "AUTO.LAND", 5: "terminate", 6: "disarm"}
+PX4_MANUAL_FALLBACKS = frozenset({"POSCTL", "ALTCTL", "STABILIZED"})
+
+
+def px4_offboard_loss_action(com_obl_rc_act: int, nav_rcl_act: int, rc: bool) -> str | None:
+    """The mode PX4 takes when the offboard stream stops, ``"terminate"`` or ``"disarm"``; None: no action,
+    the vehicle stays in OFFBOARD. ``rc``: a pilot's RC (or joystick) is connected."""
+    action = PX4_OFFBOARD_LOSS_ACTIONS.get(com_obl_rc_act, "POSCTL")  # out of range: PX4's default case
+    if action in PX4_MANUAL_FALLBACKS and not rc:
+        return PX4_RC_LOSS_ACTIONS.get(nav_rcl_act)
+    return action

@@ -49,6 +49,15 @@ class StatusLine:
         except OSError:
             self.enabled = False
 
+    def note(self, text: str) -> None:
+        """A line that stays (a warning), above the status on a terminal; printed with ``-q`` too: a warning
+        is not progress."""
+        try:
+            self.out.write(("\r\x1b[K" if self.tty and self.enabled else "") + text + "\n")
+            self.out.flush()
+        except OSError:
+            self.enabled = False
+
     def _show(self, text: str, key: object, final: bool) -> None:
         if self.tty:
             self.out.write(f"\r\x1b[K{text}" + ("\n" if final else ""))

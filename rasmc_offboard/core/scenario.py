@@ -220,7 +220,7 @@ SCENARIO_DIR = config.shipped_config_dir() / "scenarios"
 def resolve_scenario_path(name_or_path: str) -> Path:
     """A shipped scenario name (``paper_helix``) or a path to a YAML file."""
     path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml") or path.exists():
+    if path.suffix in (".yaml", ".yml") or path.is_file():
         return path
     return SCENARIO_DIR / f"{name_or_path}.yaml"
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from rasmc_offboard.core.modes import px4_offboard_loss_action
 from rasmc_offboard.onboard.attitude_response import AttitudeResponse, slow_response_warning
 from rasmc_offboard.onboard.autopilot_client import MAV_RESULT_ACCEPTED, AutopilotClient
 from rasmc_offboard.onboard.fault_plan import FaultPlan, check_plan_allowed
@@ -61,6 +62,22 @@ class AutopilotParams:
     # ArduPilot: how it shapes attitude targets (its ATC_INPUT_TC and ATC_ACCEL_*_MAX), for the node to shape
     # rate setpoints' targets alike (rate_command.py); None on PX4, which shapes none
     shaping: TargetShaping | None = None
+    # for the operator before the flight, logged and printed by ``OffboardNode.warn`` (a slow attitude response
+    # is only logged, here)
+    warnings: tuple[str, ...] = ()
+
+
+def dead_node_warning(com_obl_rc_act: float | None, nav_rcl_act: float | None) -> str | None:
+    """PX4's failsafe for a node that dies in OFFBOARD, when it is none at all (``px4_offboard_loss_action``
+    with no RC: the companion's usual case, and the bench's)."""
+    if com_obl_rc_act is None or nav_rcl_act is None:
+        return None
+    if px4_offboard_loss_action(int(com_obl_rc_act), int(nav_rcl_act), rc=False) is not None:
+        return None
+    return (f"if this node dies in OFFBOARD, PX4 has no failsafe to take without an RC: COM_OBL_RC_ACT "
+            f"{int(com_obl_rc_act)} needs one and falls back to NAV_RCL_ACT {int(nav_rcl_act)} (no action), so "
+            "the vehicle stays in OFFBOARD with no setpoint (README, \"A node that dies\"); "
+            "set COM_OBL_RC_ACT to 4 (Land) or 5 (Hold), or NAV_RCL_ACT to 1 (Hold), 2 (Return) or 3 (Land)")
 
 
 async def read_autopilot_params(client: AutopilotClient, autopilot: str, hover: HoverThrustEstimator,
@@ -69,7 +86,7 @@ async def read_autopilot_params(client: AutopilotClient, autopilot: str, hover: 
     shaping."""
     read = client.read_param
     if autopilot == "px4":
-        names = ("MPC_THR_HOVER", "MC_ROLL_P", "MC_PITCH_P", "COM_OF_LOSS_T")
+        names = ("MPC_THR_HOVER", "MC_ROLL_P", "MC_PITCH_P", "COM_OF_LOSS_T", "COM_OBL_RC_ACT", "NAV_RCL_ACT")
     else:
         names = ("MOT_THST_HOVER", "ATC_ANGLE_BOOST", "ATC_INPUT_TC", "GUID_OPTIONS", "GUID_TIMEOUT",
                  *ACCEL_PARAMS)
@@ -82,9 +99,11 @@ async def read_autopilot_params(client: AutopilotClient, autopilot: str, hover: 
               source=hover_name if seed is not None and 0.05 < seed < 0.95 else "profile")
     angle_boost = False
     shaping = None
+    dead_node = None
     if autopilot == "px4":
         p = values["MC_ROLL_P"]
         attitude_tc = 1.0 / p if p else None  # PX4's attitude P loop: first order, tau = 1 / P
+        dead_node = dead_node_warning(values["COM_OBL_RC_ACT"], values["NAV_RCL_ACT"])
     else:
         options = values["GUID_OPTIONS"]
         if options is None or not int(options) & 8:
@@ -98,10 +117,10 @@ async def read_autopilot_params(client: AutopilotClient, autopilot: str, hover: 
             shaping = TargetShaping(attitude_tc, (r, p, y))
     log.event("autopilot_params", None, angle_boost_compensated=angle_boost,
               attitude_time_constant_s=attitude_tc, **values)
-    warning = slow_response_warning(AttitudeResponse(attitude_tc, 0.0)) if attitude_tc is not None else None
-    if warning:
-        log.event("warning", None, what=warning)
-    return AutopilotParams(angle_boost, attitude_tc, shaping)
+    slow = slow_response_warning(AttitudeResponse(attitude_tc, 0.0)) if attitude_tc is not None else None
+    if slow:
+        log.event("warning", None, what=slow)
+    return AutopilotParams(angle_boost, attitude_tc, shaping, (dead_node,) if dead_node else ())
 
 
 async def check_fault_plan(client: AutopilotClient, autopilot: str, plan: FaultPlan, allowed: bool,

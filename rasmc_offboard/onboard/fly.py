@@ -81,6 +81,7 @@ def summary(node: OffboardNode, flight_log: Path, tlog: Path) -> dict[str, Any]:
         "logs": {"flight_log": str(flight_log), "tlog": str(tlog), "flight_log_error": node.log.error,
                  "flight_log_rows_lost": node.log.rows_lost, "tlog_frames_lost": node.link.stats.tlog_lost},
         "mean_latency_ms": statistics.fmean(stats.latency_s) * 1000.0 if stats.latency_s else None,
+        "warnings": list(node.warnings),
     }
 
 
@@ -181,6 +182,7 @@ async def fly(opts: FlyOptions, quiet: bool = False) -> tuple[dict[str, Any] | N
     terminal = [fd for fd in (1, 2) if os.isatty(fd)]  # after a hang-up they are no longer ttys, only EIO
     node = OffboardNode(opts, link, log, notifier)
     line = StatusLine(enabled=not quiet)
+    node.on_warning = lambda warning: line.note(f"rasmc-offboard fly: warning: {warning}")
     since = time.monotonic()
     shower = asyncio.ensure_future(_show_status(node, line, since))
     code, problem = exit_codes.DONE, ""

@@ -216,6 +216,16 @@ class AutoTakeoff:
         m = self.mission
         return m is not None and not m.finished and (m.current or "").startswith("takeoff")
 
+    @property
+    def autopilot_flies(self) -> bool:
+        """Before the step that asks for the node's mode: the autopilot flies itself, the node only watches."""
+        m = self.mission
+        if m is None:
+            return True
+        node_step = f"mode {modes.offboard_mode(self.autopilot)}"
+        asks_at = max((i for i, step in enumerate(m.steps) if step.name == node_step), default=0)
+        return not m.finished and m.index < asks_at
+
     def tick(self, time_boot_ms: int, state: VehicleState) -> str | None:
         """Advance at this tick; why the mission cannot go on, if it cannot."""
         status = self.client.status

@@ -27,6 +27,7 @@ import contextlib
 import signal
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -84,7 +85,7 @@ from rasmc_offboard.onboard.telemetry import TelemetryFilter
 
 LOCKSTEP_COMMAND = 31010  # MAV_CMD_USER_1, see docs/lockstep.md
 LOCKSTEP_IDLE = 2.0  # its param1 for "tick answered, no setpoint" (docs/lockstep.md)
-LOCKSTEP_MONITOR_HZ = 10.0  # the tick rate once the node hands back and only watches the landing
+LOCKSTEP_MONITOR_HZ = 10.0  # the tick rate while the autopilot flies itself: the --auto takeoff, the landing
 LOCKSTEP_TELEMETRY_TIMEOUT_S = 2.0
 HEARTBEAT_PERIOD_S = 1.0
 TELEMETRY_READS = frozenset({"ATTITUDE", "LOCAL_POSITION_NED"})  # what ``_dispatch`` reads itself
@@ -153,7 +154,7 @@ class OffboardNode:
         self.streaming = False
         self.lockstep = False
         self.lockstep_asked = False  # the attach is out, its answer not yet in
-        self.lockstep_slowed = False  # re-attached at LOCKSTEP_MONITOR_HZ for the hand-back
+        self.tick_hz: float | None = None  # the lockstep tick rate attached at (``_match_tick_rate``)
         self.control_hz = control_rate_hz(prof, opts.setpoint)
         self.last_setpoint: Setpoint | None = None
         self.stream_since_ms: int | None = None  # the setpoint stream has run without a gap since
@@ -162,6 +163,8 @@ class OffboardNode:
         self.takeoff = AutoTakeoff(self.client, opts.autopilot, opts.scenario.initial.position_m[2], self.telemetry,
                                    self._streamed_s, log)
         self.error: str | None = None
+        self.warnings: list[str] = []  # for the operator: what the autopilot's settings mean for this flight
+        self.on_warning: Callable[[str], None] | None = None  # ``fly`` prints each one as it comes
         self.finished = asyncio.Event()
         self.outcome = Outcome()
 
@@ -269,11 +272,11 @@ class OffboardNode:
             self.supervisor.watchdog.feed(received)
         if not self.streaming:
             return
-        if self.lockstep and self.phase == Phase.HANDING_BACK and not self.lockstep_slowed:
-            self._slow_lockstep(msg.time_boot_ms)
         state = self.telemetry.state() if ok else None
         if state is not None and self.phase in (Phase.WAITING_HEALTHY, Phase.PROOF_OF_LIFE):
             self._preflight(msg.time_boot_ms, state)
+        if self.lockstep:
+            self._match_tick_rate(msg.time_boot_ms)
         status = self.client.status
         answer = tick_answer(self.phase, state is not None, self.last_setpoint is not None,
                              status.mode == self.node_mode, self.opts.setpoint)
@@ -297,15 +300,32 @@ class OffboardNode:
             if self.lockstep or self.lockstep_asked:  # the bridge waits for an answer to every tick
                 self.client.send_command(LOCKSTEP_COMMAND, LOCKSTEP_IDLE, float(msg.time_boot_ms))
 
-    def _slow_lockstep(self, time_boot_ms: int) -> None:
-        """Watching the autopilot land needs no control-rate ticks: re-attach slower (docs/lockstep.md).
+    def _only_watching(self) -> str | None:
+        """Why no tick needs the control rate now, if none does: the autopilot flies itself, before the
+        node asks for its mode in an ``--auto`` mission, and once the node has handed back."""
+        if self.phase in (Phase.HANDING_BACK, Phase.DONE):
+            return "handing back: the node only watches"
+        if self.opts.auto and self.phase in (Phase.WAITING_HEALTHY, Phase.PROOF_OF_LIFE) \
+                and self.takeoff.autopilot_flies:
+            return "--auto: the autopilot flies itself until the node asks for its mode"
+        return None
 
-        Sent before this tick's answer, so it takes effect from the next tick on; a DENIED answer
-        (a rate the bridge's physics step does not divide) leaves the control rate, which is harmless."""
-        self.lockstep_slowed = True
-        self.client.send_command(LOCKSTEP_COMMAND, 1.0, LOCKSTEP_MONITOR_HZ)
-        self.log.event("timing", self._scenario_time(), lockstep=True, control_hz=LOCKSTEP_MONITOR_HZ,
-                       why="handing back: the node only watches", time_boot_ms=time_boot_ms)
+    def _match_tick_rate(self, time_boot_ms: int) -> None:
+        """Re-attach at ``LOCKSTEP_MONITOR_HZ`` while the node only watches, at the control rate from the
+        tick it asks for its mode (docs/lockstep.md): a control-rate tick costs the same wall time whether
+        or not anything is computed in it.
+
+        Sent before this tick's answer, so it takes effect from the next tick on. The first attach was at
+        the control rate, so both rates are known to divide the bridge's physics step; a DENIED answer
+        would leave the rate before, which the node's ticks do not depend on."""
+        why = self._only_watching()
+        hz = LOCKSTEP_MONITOR_HZ if why is not None else self.control_hz
+        if hz == self.tick_hz:
+            return
+        self.tick_hz = hz
+        self.client.send_command(LOCKSTEP_COMMAND, 1.0, hz)
+        self.log.event("timing", self._scenario_time(), lockstep=True, control_hz=hz,
+                       why=why or "the node asks for its mode and flies", time_boot_ms=time_boot_ms)
 
     def _preflight(self, time_boot_ms: int, state: VehicleState) -> None:
         """Healthy -> (auto: the mission's steps, see ``mission.py``), decided on ticks.
@@ -436,11 +456,37 @@ class OffboardNode:
                             f"on {self.opts.url} within {timeout:g} s") from None
         self.log.event("connected", None, mode=self.client.status.mode)
 
+    def warn(self, text: str) -> None:
+        """A warning for the operator: logged, shown at once (not on the status line's next refresh: a node
+        may not live that long) and kept for the summary."""
+        self.warnings.append(text)
+        self.log.event("warning", None, what=text)
+        if self.on_warning is not None:
+            self.on_warning(text)
+
+    async def hold_if_orphaned(self) -> None:
+        """A vehicle armed in the node's mode when the node starts is flown by nothing of this node: its
+        controller died (this node, restarted by systemd, or another companion), and PX4 with no RC and
+        ``NAV_RCL_ACT 0`` or ArduCopter stays so. Streaming a proof of life into it would have the autopilot
+        fly a level-at-hover setpoint nothing watches: hand it to the autopilot's hold first (README, "A
+        node that dies"). In field mode the pilot may select the node's mode again afterwards."""
+        status = self.client.status
+        if not (status.armed and status.mode == self.node_mode):
+            return
+        hold = modes.hold_mode(self.opts.autopilot)
+        self.log.event("found_in_node_mode", None, mode=status.mode, on_ground=status.on_ground, asked=hold)
+        self.warn(f"the vehicle was armed in {status.mode} when the node started, with nothing of this node flying "
+                  f"it (its controller died, or another companion flies it): {hold} requested before anything is "
+                  "streamed")
+        await self._hand_back_commands().request_mode(hold)
+
     async def setup(self) -> None:
         """Parameters, stream rates, then lockstep (last: simulated time starts when we attach)."""
         opts, client, loops = self.opts, self.client, self.opts.profile.loops
         await refuse_ignored_setpoints(client, opts.autopilot, opts.setpoint, self.log)
         params = await read_autopilot_params(client, opts.autopilot, self.hover, self.log)
+        for warning in params.warnings:
+            self.warn(warning)
         self.control.angle_boost = params.angle_boost
         if opts.setpoint == "rates" and params.shaping is not None:  # before the fit, which depends on it
             self.control.rate_command.shape(params.shaping)
@@ -459,6 +505,7 @@ class OffboardNode:
         result = await client.command(LOCKSTEP_COMMAND, 1.0, self.control_hz, retries=2)
         self.lockstep, self.lockstep_asked = result == MAV_RESULT_ACCEPTED, False
         if self.lockstep:
+            self.tick_hz = self.control_hz
             # In lockstep the simulator sets the pace: a pause of its own is not a lost link.
             watchdog = self.supervisor.watchdog
             watchdog.timeout_s = max(watchdog.timeout_s, LOCKSTEP_TELEMETRY_TIMEOUT_S)
@@ -486,8 +533,10 @@ class OffboardNode:
                                   had_control=self.control.started, auto=self.opts.auto,
                                   autopilot=self.opts.autopilot, armed=status.armed, mode=status.mode,
                                   node_mode=self.node_mode, on_ground=status.on_ground, taking_off=taking_off)
-        await HandBackCommands(self.client, self.log, self._scenario_time,
-                               lambda: self.supervisor.watchdog.last).carry_out(action)
+        await self._hand_back_commands().carry_out(action)
+
+    def _hand_back_commands(self) -> HandBackCommands:
+        return HandBackCommands(self.client, self.log, self._scenario_time, lambda: self.supervisor.watchdog.last)
 
     # --- run --------------------------------------------------------------------------------
 
@@ -518,6 +567,7 @@ class OffboardNode:
         try:
             await self.connect()
             self._advance(Event.CONNECTED)
+            await self.hold_if_orphaned()
             await self.setup()
             self.notifier.ready(f"link up on {self.opts.url}, lockstep={self.lockstep}")
             await self._until_finished(self.preflight_timeout())

@@ -59,9 +59,10 @@ def may_stream(autopilot: str, mode: str, node_mode: str, ready: bool) -> bool:
 
     PX4 needs the proof of life (it enters OFFBOARD only with a fresh stream) and ignores it
     elsewhere; ArduCopter needs none and obeys it in GUIDED, so it gets nothing outside GUIDED_NOGPS.
-    Before the vehicle is healthy the node would not take over: a stream then would let a pilot (or a
-    restarted node finding PX4 still in OFFBOARD) hand the vehicle to a level-at-hover setpoint that
-    nothing watches. Without it PX4 refuses OFFBOARD, or leaves it by its own offboard-loss failsafe.
+    Before the vehicle is healthy the node would not take over: a stream then would let a pilot hand
+    the vehicle to a level-at-hover setpoint that nothing watches (without it PX4 refuses OFFBOARD). A
+    vehicle the node finds already armed in its mode is handed to the autopilot's hold before any stream
+    (``OffboardNode.hold_if_orphaned``): PX4 with no RC and NAV_RCL_ACT 0 does not leave OFFBOARD itself.
     """
     if not ready:
         return False
