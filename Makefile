@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 
 # The plants' kernels compiled ahead of time (sim_bridge/compiled.py): each process that steps a plant then
 # starts 0.25-0.5 s sooner (docs/speed.md). Without a C compiler it says so, and the plants use Numba's JIT.
-$(KERNELS): $(STAMP) sim_bridge/kernels.py
+$(KERNELS): $(STAMP) sim_bridge/kernels.py sim_bridge/compiled.py
 	$(BIN)/python -m sim_bridge.compiled
 	touch $(KERNELS)
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.machinery
-import importlib.metadata
+import importlib.util
 import os
 import sys
 from collections.abc import Callable
@@ -39,10 +39,26 @@ SIGNATURES: dict[str, str] = {
 }
 
 
+def numba_version() -> str:
+    """The installed Numba's version, from its ``numba-<version>.dist-info`` beside the package (the name the
+    wheel format fixes), as ``importlib.metadata`` would read it without importing that: 25-50 ms of every
+    bridge's start-up. ``importlib.metadata`` where no such directory is found (another kind of install);
+    its ``PackageNotFoundError`` when Numba is not installed."""
+    spec = importlib.util.find_spec("numba")
+    if spec is not None and spec.origin is not None:
+        site = Path(spec.origin).parent.parent
+        found = [d.name[len("numba-"):-len(".dist-info")] for d in site.glob("numba-*.dist-info")]
+        if len(found) == 1:
+            return found[0]
+    from importlib import metadata
+
+    return metadata.version("numba")
+
+
 def module_name() -> str:
     """``kernels_<hash>``: of the kernels' source, the Numba version and the Python version."""
     digest = hashlib.sha256(SOURCE.read_bytes())
-    digest.update(importlib.metadata.version("numba").encode())
+    digest.update(numba_version().encode())
     digest.update(sys.version.encode())
     return f"kernels_{digest.hexdigest()[:16]}"
 
@@ -54,7 +70,7 @@ def _extension() -> Any | None:
         return None
     try:
         name = module_name()
-    except importlib.metadata.PackageNotFoundError:
+    except ImportError:  # importlib.metadata's PackageNotFoundError is one
         return None
     for suffix in importlib.machinery.EXTENSION_SUFFIXES:
         path = OUT_DIR / f"{name}{suffix}"

@@ -79,9 +79,18 @@ def test_the_environment_can_force_the_jit(monkeypatch: pytest.MonkeyPatch) -> N
     assert compiled._extension() is None
 
 
-def test_without_numba_installed_no_build_is_looked_for(monkeypatch: pytest.MonkeyPatch) -> None:
-    def missing(name: str) -> str:
-        raise compiled.importlib.metadata.PackageNotFoundError(name)
+def test_numbas_version_is_read_as_importlib_metadata_reads_it() -> None:
+    import importlib.metadata
 
-    monkeypatch.setattr(compiled.importlib.metadata, "version", missing)
+    assert compiled.numba_version() == importlib.metadata.version("numba")
+
+
+def test_without_numba_installed_no_build_is_looked_for(monkeypatch: pytest.MonkeyPatch) -> None:
+    import importlib.metadata
+
+    def missing(name: str) -> str:
+        raise importlib.metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(compiled.importlib.util, "find_spec", lambda name: None)
+    monkeypatch.setattr(importlib.metadata, "version", missing)
     assert compiled._extension() is None  # and kernel() then imports kernels.py: "No module named 'numba'"

@@ -110,6 +110,25 @@ def test_scenario_errors() -> None:
                for line in problems({**base, "trajectory": {"kind": "waypoints"}}, Scenario))
 
 
+def test_libyamls_parser_reads_every_shipped_file_as_the_pure_python_one_does() -> None:
+    """``read_yaml`` parses with libyaml when PyYAML has it (config.FAST_LOADER): the same data, or it is wrong."""
+    assert config.FAST_LOADER is yaml.CSafeLoader  # PyPI's wheels carry libyaml: the fast path is what is tested
+    files = [*CONFIG_DIR.glob("*.yaml"), *(CONFIG_DIR / "scenarios").glob("*.yaml")]
+    assert len(files) > 10
+    for path in files:
+        assert config.read_yaml(path) == yaml.safe_load(path.read_text()), path
+
+
+def test_a_tab_is_named_in_the_yaml_error(tmp_path: Path) -> None:
+    """libyaml's message leaves the character out; the pure-Python parser's, which ``read_yaml`` gives, names it."""
+    bad = tmp_path / "tab.yaml"
+    bad.write_text("vehicle:\n\tmass_kg: 1\n")
+    with pytest.raises(config.ConfigError) as info:
+        config.read_yaml(bad)
+    assert "not valid YAML at line 2, column 1: found character '\\t' that cannot start any token" \
+        in info.value.lines()[0]
+
+
 def test_yaml_syntax_and_missing_file(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("vehicle: [1, 2\n")
