@@ -566,7 +566,7 @@ class Autopilot:
     def _offboard_loss(self) -> None:
         """PX4's offboard-loss failsafe, once per loss (``px4_offboard_loss_action``). With no action PX4 stays
         in OFFBOARD and the bridge flies the last setpoint on (real SIH, bench parameters, 10 s after the node was
-        killed: from 0.1 m higher and 1.7 m away to 2.9 m lower and 9.2 m away; README "A node that dies")."""
+        killed: from 0.1 m higher and 1.7 m away to 3.1 m lower and 10.2 m away; README "A node that dies")."""
         self.counters.failsafes += 1
         action = px4_offboard_loss_action(int(self.params["COM_OBL_RC_ACT"]), int(self.params["NAV_RCL_ACT"]),
                                           self.rc_present)
