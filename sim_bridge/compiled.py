@@ -41,9 +41,9 @@ SIGNATURES: dict[str, str] = {
 
 def numba_version() -> str:
     """The installed Numba's version, from its ``numba-<version>.dist-info`` beside the package (the name the
-    wheel format fixes), as ``importlib.metadata`` would read it without importing that: 25-50 ms of every
-    bridge's start-up. ``importlib.metadata`` where no such directory is found (another kind of install);
-    its ``PackageNotFoundError`` when Numba is not installed."""
+    wheel format fixes), as ``importlib.metadata`` would read it without importing that: about 30 ms of every
+    bridge's start-up (docs/speed.md 12). ``importlib.metadata`` where no such directory is found (another
+    kind of install); its ``PackageNotFoundError`` when Numba is not installed."""
     spec = importlib.util.find_spec("numba")
     if spec is not None and spec.origin is not None:
         site = Path(spec.origin).parent.parent

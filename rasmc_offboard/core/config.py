@@ -215,9 +215,9 @@ def build(cls: type[T], data: Any, source: str = "<config>") -> T:
     return obj
 
 
-# libyaml's parser (in PyYAML's wheels) reads a profile about 9x faster than the pure-Python one, the same
-# data from every shipped file (tests/test_config.py): 25 ms of every bridge's start-up for f450.yaml
-# and its base, on the critical path of each `sitl` run. Without libyaml, the pure-Python one.
+# libyaml's parser (in PyYAML's wheels) reads a profile about 5x faster than the pure-Python one, the same
+# data from every shipped file (tests/test_config.py): load_profile('f450') 3.4 ms against 18.3 (docs/speed.md
+# 12), on the critical path of every bridge's start-up. Without libyaml, the pure-Python one.
 FAST_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
