@@ -286,3 +286,24 @@ def test_two_flights_started_together_into_one_directory_keep_separate_logs(tmp_
     for controller in ("lqr", "pid"):
         summary = json.loads((tmp_path / f"{controller}.json").read_text())
         assert summary["controller"] == read_flight_log(summary["log"]).header["controller"] == controller
+
+
+def test_two_lockstep_runs_fly_the_same_flight_to_the_disarm(tmp_path: Path) -> None:
+    """Every control step and every event the same, the hand-back's included (its LAND, the touchdown, the
+    disarm): its waits move on ticks in lockstep (``wait_clock.py``). When they polled the wall clock
+    every 10 ms, two runs of motor_loss_30 logged the disarm 0.1 s apart, and paper_helix's LAND showed a
+    second apart."""
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text("name: short\nplant: paper\nduration_s: 3\ninitial: {position_m: [0, 0, 2]}\n"
+                        "trajectory: {kind: hover, center_m: [0, 0, 2]}\n")
+    logs = []
+    for run, instance in (("a", 30), ("b", 31)):
+        flown = sitl(tmp_path / run, str(scenario), instance)
+        logs.append(read_flight_log(flown["logs"]["flight_log"]))
+    steps = [[{k: v for k, v in step.items() if k != "link"} for step in log.steps] for log in logs]
+    events = [[(e["event"], e.get("t"), e.get("mode")) for e in log.events if e["event"] != "summary"]
+              for log in logs]
+    assert steps[0] == steps[1]
+    assert events[0] == events[1]
+    shown = [name for name, _, _ in events[0]]
+    assert {"handed_back", "landed", "disarmed"} <= set(shown), shown

@@ -13,7 +13,8 @@ Two kinds of confirmation, because an ACK is not always the truth:
   hand-back decision with them and logs what the vehicle showed.
 
 The ``--auto`` mission's requests are retried on telemetry ticks instead (``mission.py``), so that
-in lockstep they land on the same tick run after run.
+in lockstep they land on the same tick run after run; the hand-back's waits move on a ``WaitClock``
+(``wait_clock.py``) for the same reason: polled against a real-time autopilot, tick by tick in lockstep.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from rasmc_offboard.core import modes
 from rasmc_offboard.onboard.autopilot_client import CMD_TIMEOUT_S, MAV_RESULT_NAMES, AutopilotClient, CommandError
 from rasmc_offboard.onboard.flight_log import FlightLog
 from rasmc_offboard.onboard.supervisor import HandBack
+from rasmc_offboard.onboard.wait_clock import WaitClock
 
 LAND_TIMEOUT_S = 60.0
 LAND_SILENCE_S = 3.0  # telemetry silent this long while landing: stop waiting for a touchdown it cannot see
@@ -78,7 +80,8 @@ class CommandQueue:
 
 
 async def set_mode_confirmed(client: AutopilotClient, name: str, timeout_s: float = 3.0,
-                             retry_s: float = CMD_TIMEOUT_S, *, yield_to_others: bool = False) -> bool:
+                             retry_s: float = CMD_TIMEOUT_S, *, yield_to_others: bool = False,
+                             clock: WaitClock | None = None) -> bool:
     """Ask for ``name`` (again every ``retry_s``) until a HEARTBEAT received after the request shows it;
     False on timeout.
 
@@ -89,10 +92,11 @@ async def set_mode_confirmed(client: AutopilotClient, name: str, timeout_s: floa
     the autopilot's own failsafe, chose another): the hand-back must never fight whoever took the vehicle.
     A mode the node itself asked for or set off earlier (its own takeoff) counts only in a HEARTBEAT sent
     after the autopilot answered the request (or the second one after it, where no answer comes): the
-    first beat after the request can be one PX4 sent before it, still showing that mode.
+    first beat after the request can be one PX4 sent before it, still showing that mode. ``clock``: how
+    the wait moves on and runs out (``wait_clock.py``; by default polled on the wall clock).
     """
-    loop = asyncio.get_running_loop()
-    deadline = loop.time() + timeout_s
+    clock = clock or WaitClock()
+    deadline = clock.deadline(timeout_s)
     status = client.status
     start, asked_at = status.mode, status.heartbeats
     cmd = mavlink.MAV_CMD_DO_SET_MODE
@@ -114,73 +118,71 @@ async def set_mode_confirmed(client: AutopilotClient, name: str, timeout_s: floa
 
     while True:
         client.set_mode(name)
-        until = min(deadline, loop.time() + retry_s)
-        while not settled() and loop.time() < until:
-            await asyncio.sleep(0.01)
+        retry = clock.deadline(retry_s)
+        while not settled() and not retry.passed() and not deadline.passed():
+            await clock.step()
         done = settled()
-        if done or loop.time() >= deadline:
+        if done or deadline.passed():
             return done and status.mode == name
 
 
-async def disarm(client: AutopilotClient, timeout_s: float = DISARM_TIMEOUT_S) -> bool:
+async def disarm(client: AutopilotClient, timeout_s: float = DISARM_TIMEOUT_S, clock: WaitClock | None = None) -> bool:
     """The autopilot's own landed disarm first (half the time); then ask. Whether it was asked;
     ``client.status.armed`` tells if it worked."""
     status = client.status
-    deadline = time.monotonic() + timeout_s
+    clock = clock or WaitClock()
+    deadline, own_disarm = clock.deadline(timeout_s), clock.deadline(timeout_s / 2)
     asked = False
-    while status.armed and time.monotonic() < deadline:
-        if not asked and time.monotonic() > deadline - timeout_s / 2:
+    while status.armed and not deadline.passed():
+        if not asked and own_disarm.passed():
             client.send_command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
             asked = True
-        await asyncio.sleep(0.01)
+        await clock.step()
     return asked
 
 
 async def wait_for_touchdown(client: AutopilotClient, last_sample: Callable[[], float | None],
                              timeout_s: float = LAND_TIMEOUT_S, silence_s: float = LAND_SILENCE_S,
-                             vehicle_time: Callable[[], float | None] = lambda: None) -> bool:
+                             clock: WaitClock | None = None) -> bool:
     """Until the vehicle reports it is on the ground (or disarmed, or ``timeout_s``); False when the
     telemetry fell silent for ``silence_s`` (``last_sample``: monotonic time of the last one), so the
     touchdown cannot be seen and must never be guessed.
 
-    ``timeout_s`` runs out on the wall clock or on ``vehicle_time`` (the telemetry's clock, s), whichever
-    first: on a vehicle they agree, but in lockstep the simulation runs several times faster than the
-    wall, and a wall-clock wait alone let a LAND that never touched down fly on for minutes.
+    ``timeout_s`` runs out on the wall clock or on the telemetry's (``clock``), whichever first: on a
+    vehicle they agree, but in lockstep the simulation runs several times faster than the wall, and a
+    wall-clock wait alone let a LAND that never touched down fly on for minutes.
     """
     status = client.status
-    deadline = time.monotonic() + timeout_s
-    started = vehicle_time()
-
-    def expired() -> bool:
-        now = vehicle_time()
-        return time.monotonic() >= deadline or (started is not None and now is not None and now - started >= timeout_s)
-
-    while status.armed and not status.on_ground and not expired():
+    clock = clock or WaitClock()
+    deadline = clock.deadline(timeout_s)
+    while status.armed and not status.on_ground and not deadline.passed():
         last = last_sample()
         if last is not None and time.monotonic() - last > silence_s:
             return False
-        await asyncio.sleep(0.01)
+        await clock.step()
     return True
 
 
 class HandBackCommands:
     """Carries out a ``supervisor.HandBack``, logging what the vehicle showed (``handed_back``, ``landed``...).
 
-    ``scenario_time``: the time events are logged at (the telemetry's clock, which also times the wait for a
-    touchdown); ``last_sample``: monotonic time of the last accepted telemetry (a LAND that can no longer be
-    watched is left to the autopilot).
+    ``scenario_time``: the time events are logged at; ``last_sample``: monotonic time of the last accepted
+    telemetry (a LAND that can no longer be watched is left to the autopilot); ``clock``: how the waits
+    move on and run out (by default polled, and timed on the wall and on ``scenario_time``).
     """
 
     def __init__(self, client: AutopilotClient, log: FlightLog, scenario_time: Callable[[], float | None],
-                 last_sample: Callable[[], float | None], land_timeout_s: float = LAND_TIMEOUT_S) -> None:
+                 last_sample: Callable[[], float | None], land_timeout_s: float = LAND_TIMEOUT_S,
+                 clock: WaitClock | None = None) -> None:
         self.client, self.log = client, log
         self.scenario_time, self.last_sample = scenario_time, last_sample
         self.land_timeout_s = land_timeout_s
+        self.clock = clock or WaitClock(scenario_time)
 
     async def carry_out(self, action: HandBack) -> None:
         autopilot, status = self.client.autopilot, self.client.status
         if action == HandBack.WATCH:
-            await asyncio.sleep(GRACE_AFTER_OVERRIDE_S)  # the pilot has it; we only watch
+            await self.clock.sleep(GRACE_AFTER_OVERRIDE_S)  # the pilot has it; we only watch
         elif action == HandBack.LEAVE:
             self.log.event("handed_back", self.scenario_time(), mode=status.mode, armed=False)
         elif action == HandBack.HOLD:
@@ -194,7 +196,8 @@ class HandBackCommands:
 
     async def request_mode(self, mode: str) -> bool:
         asked_in = self.client.status.mode
-        confirmed = await set_mode_confirmed(self.client, mode, HANDBACK_CONFIRM_S, yield_to_others=True)
+        confirmed = await set_mode_confirmed(self.client, mode, HANDBACK_CONFIRM_S, yield_to_others=True,
+                                             clock=self.clock)
         shown = self.client.status.mode
         if confirmed:
             self.log.event("handed_back", self.scenario_time(), mode=mode, armed=self.client.status.armed)
@@ -209,8 +212,7 @@ class HandBackCommands:
     async def land_and_disarm(self) -> None:
         """Wait for the touchdown the autopilot reports, then the disarm; never disarm blind."""
         status = self.client.status
-        if not await wait_for_touchdown(self.client, self.last_sample, self.land_timeout_s,
-                                        vehicle_time=self.scenario_time):
+        if not await wait_for_touchdown(self.client, self.last_sample, self.land_timeout_s, clock=self.clock):
             self.log.event("landing_unseen", self.scenario_time(),
                            why=f"no telemetry for {LAND_SILENCE_S:g} s: the autopilot's LAND goes on unwatched")
             return
@@ -223,6 +225,6 @@ class HandBackCommands:
             await self.disarm()
 
     async def disarm(self) -> None:
-        asked = await disarm(self.client)
+        asked = await disarm(self.client, clock=self.clock)
         self.log.event("disarmed" if not self.client.status.armed else "disarm_failed", self.scenario_time(),
                        asked=asked, last_ack=self.client.last_ack_name(mavlink.MAV_CMD_COMPONENT_ARM_DISARM))

@@ -82,6 +82,7 @@ from rasmc_offboard.onboard.sd_notify import SystemdNotifier
 from rasmc_offboard.onboard.setpoints import Setpoint, encode
 from rasmc_offboard.onboard.supervisor import SafetySupervisor, hand_back_action, may_stream, sendable
 from rasmc_offboard.onboard.telemetry import TelemetryFilter
+from rasmc_offboard.onboard.wait_clock import WaitClock
 
 LOCKSTEP_COMMAND = 31010  # MAV_CMD_USER_1, see docs/lockstep.md
 LOCKSTEP_IDLE = 2.0  # its param1 for "tick answered, no setpoint" (docs/lockstep.md)
@@ -147,6 +148,7 @@ class OffboardNode:
         self.node_mode = modes.offboard_mode(opts.autopilot)
         self.supervisor = SafetySupervisor(prof.safety, self.node_mode)
         self.telemetry = TelemetryFilter()
+        self.waits = WaitClock(lambda: self.telemetry.attitude_time_s)  # the hand-back's: on ticks in lockstep
         self.hover = HoverThrustEstimator(prof.vehicle.hover_thrust_normalised, prof.vehicle.gravity_mps2)
         self.control = ControlTick(prof, opts.scenario, opts.controller, opts.setpoint, self.hover, log, opts.autopilot)
         self.stats = NodeStats()
@@ -184,6 +186,10 @@ class OffboardNode:
             self._fault_actions(self.faults.stop(self._scenario_time() or 0.0, f"flight ended: {reason}"))
         self.outcome = Outcome(reason, detail, self._scenario_time())
         self.log.event("finish", self._scenario_time(), reason=reason, detail=detail)
+        if reason not in ("refused", "error") and self.phase != Phase.CONNECTING:
+            # the hand-back follows (none before there is a vehicle): it answers the ticks from here on
+            self._advance(Event.HAND_BACK, reason)
+            self.waits.hold_answers()  # lockstep: each until the hand-back has seen its tick (wait_clock.py)
         self.finished.set()
 
     def _scenario_time(self) -> float | None:
@@ -193,6 +199,7 @@ class OffboardNode:
         if self.streaming:
             self.streaming = False
             self.log.event("streaming_stopped", self._scenario_time(), why=why)
+            self.waits.stop_holding()  # a held answer goes out before the detach
             if self.lockstep:
                 self.client.send_command(LOCKSTEP_COMMAND, 0.0)  # detach: the bridge runs on in real time
 
@@ -226,6 +233,7 @@ class OffboardNode:
         kind = msg.get_type()
         if kind == "ATTITUDE":
             self._on_tick(msg, received)
+            self.waits.ticked()
         elif kind == "LOCAL_POSITION_NED":
             if self.telemetry.position_msg(msg.time_boot_ms, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz):
                 self.stats.telemetry_received += 1
@@ -294,11 +302,12 @@ class OffboardNode:
         if may_stream(self.opts.autopilot, self.client.status.mode, self.node_mode, ready):
             if self.stream_since_ms is None:
                 self.stream_since_ms = msg.time_boot_ms
-            self._send(sp, msg.time_boot_ms, received)
+            self.waits.answer(lambda: self._send(sp, msg.time_boot_ms, received))
         else:
             self.stream_since_ms = None
             if self.lockstep or self.lockstep_asked:  # the bridge waits for an answer to every tick
-                self.client.send_command(LOCKSTEP_COMMAND, LOCKSTEP_IDLE, float(msg.time_boot_ms))
+                self.waits.answer(lambda: self.client.send_command(LOCKSTEP_COMMAND, LOCKSTEP_IDLE,
+                                                                   float(msg.time_boot_ms)))
 
     def _only_watching(self) -> str | None:
         """Why no tick needs the control rate now, if none does: the autopilot flies itself, before the
@@ -506,6 +515,7 @@ class OffboardNode:
         self.lockstep, self.lockstep_asked = result == MAV_RESULT_ACCEPTED, False
         if self.lockstep:
             self.tick_hz = self.control_hz
+            self.waits.follow_ticks()
             # In lockstep the simulator sets the pace: a pause of its own is not a lost link.
             watchdog = self.supervisor.watchdog
             watchdog.timeout_s = max(watchdog.timeout_s, LOCKSTEP_TELEMETRY_TIMEOUT_S)
@@ -527,16 +537,22 @@ class OffboardNode:
         """After the trajectory, a failsafe or a signal: ``supervisor.hand_back_action``, carried out."""
         self._advance(Event.HAND_BACK, self.outcome.reason)
         await self.fault_commands.drain(FAULT_DRAIN_S)
+        if self.waits.follows_ticks:  # decide on what a tick showed, as every wait after it does
+            await self.waits.step()
         status = self.client.status
         taking_off = status.mode == "AUTO.TAKEOFF" or self.takeoff.taking_off
         action = hand_back_action(self.outcome.reason, self.supervisor.failsafe.get("action"),
                                   had_control=self.control.started, auto=self.opts.auto,
                                   autopilot=self.opts.autopilot, armed=status.armed, mode=status.mode,
                                   node_mode=self.node_mode, on_ground=status.on_ground, taking_off=taking_off)
-        await self._hand_back_commands().carry_out(action)
+        try:
+            await self._hand_back_commands().carry_out(action)
+        finally:
+            self.waits.stop_holding()
 
     def _hand_back_commands(self) -> HandBackCommands:
-        return HandBackCommands(self.client, self.log, self._scenario_time, lambda: self.supervisor.watchdog.last)
+        return HandBackCommands(self.client, self.log, self._scenario_time, lambda: self.supervisor.watchdog.last,
+                                clock=self.waits)
 
     # --- run --------------------------------------------------------------------------------
 
