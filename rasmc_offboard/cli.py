@@ -187,7 +187,7 @@ def cmd_fly(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from rasmc_offboard.lab.sitl import SitlError, SitlOptions, run_sitl  # light: it starts the bridge first
+    from rasmc_offboard.lab.sitl import SitlError, SitlOptions, run_sitl_record  # light: starts the bridge first
 
     opts = SitlOptions(scenario=args.scenario, controller=args.controller, plant=args.plant, config=args.config,
                        instance=args.instance, realtime=args.realtime or args.backend == "mavsdk",
@@ -195,7 +195,7 @@ def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
                                                   else "attitude"), backend=args.backend,
                        autopilot=args.autopilot, out_dir=Path(args.out or "out/sitl"))
     try:
-        result, code = run_sitl(opts, quiet=args.quiet)
+        result, code, record = run_sitl_record(opts, quiet=args.quiet)
     except SitlError as exc:
         print(f"rasmc-offboard sitl: {exc}", file=sys.stderr)
         return exit_codes.ERROR
@@ -214,9 +214,7 @@ def cmd_sitl(args: argparse.Namespace, argv: Sequence[str]) -> int:
     _write_json(args.json, _clean(result))
     if args.out and result.get("phases"):
         from rasmc_offboard.lab.figures import write_figures
-        from rasmc_offboard.lab.report import build_report
 
-        _, record, _ = build_report(result["logs"]["flight_log"])
         write_figures([record], args.out, _command_line(argv))
     return code
 

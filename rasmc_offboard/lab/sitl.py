@@ -19,11 +19,14 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rasmc_offboard.core.config import InputError, resolve_profile_path
 from rasmc_offboard.core.scenario import DEFAULT_PROFILE, load_scenario, resolve_scenario_path
 from rasmc_offboard.onboard import exit_codes
+
+if TYPE_CHECKING:  # imported when flown: this module stays light (run_sitl's docstring)
+    from rasmc_offboard.lab.flight_record import FlightRecord
 
 BRIDGE_STOP_TIMEOUT_S = 10.0
 API_PORT_BASE = 14540
@@ -150,7 +153,14 @@ def _wait_ready(proc: subprocess.Popen[bytes], log_path: Path, timeout_s: float 
 
 
 def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int]:
-    """Fly; the result JSON and the exit code. Raises ``SitlError`` when there was no flight to report.
+    """Fly; the result JSON and the exit code (``run_sitl_record``)."""
+    result, code, _ = run_sitl_record(opts, quiet)
+    return result, code
+
+
+def run_sitl_record(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int, FlightRecord]:
+    """Fly; the result JSON, the exit code and the flight as read back from its log (for figures, without
+    reading the log again). Raises ``SitlError`` when there was no flight to report.
 
     The bridge starts first (0.8-0.9 s: Python, numpy, Numba and its plant's kernel), and this
     process loads the profile, the controllers and pymavlink beside it on the other core: this
@@ -194,7 +204,7 @@ def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int
     from rasmc_offboard.lab.report import build_report
 
     status = json.loads(status_path.read_text()) if status_path.exists() else {}
-    result, _, _ = build_report(summary["logs"]["flight_log"])
+    result, record, _ = build_report(summary["logs"]["flight_log"])
     result.update({"wall_s": time.monotonic() - started, "scenario": scenario.name, "controller": opts.controller,
                    "plant": plant, "profile": profile.name, "setpoint": opts.setpoint, "lockstep": not opts.realtime,
                    "backend": opts.backend, "cpu": core})
@@ -204,4 +214,4 @@ def run_sitl(opts: SitlOptions, quiet: bool = True) -> tuple[dict[str, Any], int
     result["bridge"] = status
     if result["vehicle_final"]["crashed"]:
         code = exit_codes.CRASHED
-    return result, code
+    return result, code, record
