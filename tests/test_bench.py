@@ -79,4 +79,4 @@ def test_the_lockstep_figure_times_the_whole_command_as_its_own_process() -> Non
     assert flight["rtf"] == pytest.approx(flight["sim_s"] / flight["whole_s"])
     assert flight["rtf_run_sitl"] == pytest.approx(flight["sim_s"] / flight["wall_s"])
     assert flight["sim_s"] > 40.0  # takeoff, the 20 s helix, the landing: the bridge's clock, not a constant
-    assert detail["rtf"] == flight["rtf"]
+    assert detail["rtf"] == flight["rtf"] == detail["rtf_min"] == detail["rtf_max"]

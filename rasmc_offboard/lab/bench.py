@@ -10,7 +10,8 @@
   of the whole command, from starting it to its exit (``whole_s``: Python's start-up and imports
   included; no figures, which only ``--out`` asks for). ``details`` also has ``run_sitl``'s own
   ``wall_s`` (bridge start to the report read back) and ``rtf_run_sitl`` on it, which the bench
-  reported as this figure before 2026-12-21. The median of three flights (``--quick``: one), each in
+  reported as this figure before 2026-12-21. The median of three flights (``--quick``: one; the slowest and
+  fastest are printed beside it, ``rtf_min`` and ``rtf_max``), each in
   ``details``: node and bridge start side by side and fly on one core (``sitl.one_core``), and one
   flight on this VM varies by a quarter. Measured in the same invocation as ``offline_rtf``, so the two can be compared.
 - ``sitl_lockstep_rtf_f450``: the same for motor_loss_30 on the F450 plant (profile f450).
@@ -89,6 +90,12 @@ FIGURES: tuple[tuple[str, tuple[str, ...], str], ...] = (
     ("realtime wire response p99, pymavlink", ("backends", "pymavlink", "wire_ms", "p99"), "ms"),
     ("realtime wire response p50, mavsdk", ("backends", "mavsdk", "wire_ms", "p50"), "ms"),
     ("realtime wire response p99, mavsdk", ("backends", "mavsdk", "wire_ms", "p99"), "ms"),
+    ("lockstep sitl paper_helix, slowest of the flights", ("details", "sitl_lockstep", "rtf_min"), "x real time"),
+    ("lockstep sitl paper_helix, fastest of the flights", ("details", "sitl_lockstep", "rtf_max"), "x real time"),
+    ("lockstep sitl motor_loss_30 (F450), slowest of the flights", ("details", "sitl_lockstep_f450", "rtf_min"),
+     "x real time"),
+    ("lockstep sitl motor_loss_30 (F450), fastest of the flights", ("details", "sitl_lockstep_f450", "rtf_max"),
+     "x real time"),
     ("bridge cost per physics step", ("bridge", "step_cost_us"), "us"),
     ("bridge lockstep paper_helix, 50 Hz reference client", ("bridge", "lockstep_paper_helix", "rtf"),
      "x real time"),
@@ -254,8 +261,9 @@ def sitl_lockstep(instance: int = DEFAULT_INSTANCE_BASE, scenario: str = "paper_
         each.append({"rtf": sim_s / result["whole_s"], "sim_s": sim_s, "whole_s": result["whole_s"],
                      "wall_s": result["wall_s"], "rtf_run_sitl": sim_s / result["wall_s"], "cpu": result["cpu"],
                      "lockstep_timeouts": result["bridge"]["lockstep"]["timeouts"]})
-    middle = sorted(each, key=lambda f: f["rtf"])[len(each) // 2]
-    return {**middle, "scenario": scenario, "flights": each}
+    ranked = sorted(each, key=lambda f: f["rtf"])
+    return {**ranked[len(each) // 2], "scenario": scenario, "flights": each,
+            "rtf_min": ranked[0]["rtf"], "rtf_max": ranked[-1]["rtf"]}
 
 
 def realtime_latency_ms(instance: int = DEFAULT_INSTANCE_BASE + 2) -> dict[str, float]:
