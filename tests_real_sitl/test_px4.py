@@ -39,6 +39,7 @@ HOVER_MAX_M, HOVER_RMS_M = 0.6, 0.4  # PX4's own hover on SIH: 0.37 / 0.21 m
 # The paper's RASMC as printed rings on PX4's attitude loop (its bound only grows; docs/real-sitl-results.md):
 # the node's behaviour is what these tests check, so they fly the fault-tolerant RASMC.
 CONTROLLER = "ftrasmc"
+BRAKED_MPS = 0.3  # a Hold at rest: SIH's simulated GPS makes its position wander at about 0.1 m/s
 
 
 def take_off_and_start_node(sitl: Sitl, pilot: Pilot, tmp_path: Path, kind: str = "hover",
@@ -483,7 +484,11 @@ def test_a_restarted_node_hands_an_orphaned_vehicle_to_hold(px4, tmp_path: Path)
         pilot.wait("the restarted node's Hold", lambda: pilot.mode == "AUTO.LOITER", 15.0)
         handed = restarted.wait_event("handed_back", 5.0)  # on its own link's HEARTBEAT, after the pilot's
         assert handed["mode"] == "AUTO.LOITER" and pilot.armed
-        time.sleep(2.0)  # PX4's Hold brakes on its own trajectory first
+        # PX4's Hold brakes on its own trajectory first, from however fast the abandoned vehicle drifted: 2 s
+        # was not always enough (one flight of 2026-12-25 still moved 1.01 m in the 4 s watched after it)
+        time.sleep(2.0)
+        print(f"Hold 2 s after the restart's hand-back: {pilot.speed:.2f} m/s")
+        pilot.wait("PX4's Hold braked", lambda: pilot.speed < BRAKED_MPS, 8.0)
         assert_still(pilot, 4.0, "in Hold, the restarted node waiting for its pilot")
         assert_restarted_node_held(pilot, restarted, "OFFBOARD", "AUTO.LOITER")
     finally:

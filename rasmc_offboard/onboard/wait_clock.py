@@ -21,9 +21,9 @@ import time
 from collections.abc import Callable
 
 POLL_S = 0.01  # how often a wait looks again when it does not follow ticks
-TICK_BACKSTOP_S = 0.05  # following ticks, look again after this much wall time without one (lockstep ticks
-# come every 0.3-2 ms of wall time; without them a wait reacts about as soon as the 10 ms poll did)
-HOLD_MAX_S = 0.1  # an answer held longer goes out anyway (the bridge gives up on it after 1.5 s: sitl.py)
+TICK_BACKSTOP_S = 0.25  # following ticks, look again after this much wall time without one (lockstep ticks come
+# every 0.3-2 ms of wall time: only a starved bridge, or one that has stopped ticking, leaves a wait this long)
+HOLD_MAX_S = 0.4  # an answer held longer goes out anyway: under a bridge's default --lockstep-timeout (0.5 s)
 
 
 class Deadline:
