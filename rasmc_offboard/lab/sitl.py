@@ -25,7 +25,7 @@ from rasmc_offboard.core.config import InputError, resolve_profile_path
 from rasmc_offboard.core.scenario import DEFAULT_PROFILE, load_scenario, resolve_scenario_path
 from rasmc_offboard.onboard import exit_codes
 
-if TYPE_CHECKING:  # imported when flown: this module stays light (run_sitl's docstring)
+if TYPE_CHECKING:  # imported when flown: this module stays light (run_sitl_record's docstring)
     from rasmc_offboard.lab.flight_record import FlightRecord
 
 BRIDGE_STOP_TIMEOUT_S = 10.0

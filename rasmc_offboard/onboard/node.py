@@ -302,12 +302,11 @@ class OffboardNode:
         if may_stream(self.opts.autopilot, self.client.status.mode, self.node_mode, ready):
             if self.stream_since_ms is None:
                 self.stream_since_ms = msg.time_boot_ms
-            self.waits.answer(lambda: self._send(sp, msg.time_boot_ms, received))
+            self.waits.answer(self._send, sp, msg.time_boot_ms, received)
         else:
             self.stream_since_ms = None
             if self.lockstep or self.lockstep_asked:  # the bridge waits for an answer to every tick
-                self.waits.answer(lambda: self.client.send_command(LOCKSTEP_COMMAND, LOCKSTEP_IDLE,
-                                                                   float(msg.time_boot_ms)))
+                self.waits.answer(self.client.send_command, LOCKSTEP_COMMAND, LOCKSTEP_IDLE, float(msg.time_boot_ms))
 
     def _only_watching(self) -> str | None:
         """Why no tick needs the control rate now, if none does: the autopilot flies itself, before the

@@ -19,10 +19,11 @@ from __future__ import annotations
 import asyncio
 import time
 from collections.abc import Callable
+from typing import Any
 
 POLL_S = 0.01  # how often a wait looks again when it does not follow ticks
-TICK_BACKSTOP_S = 0.25  # following ticks, look again after this much wall time without one (lockstep ticks come
-# every 0.3-2 ms of wall time: only a starved bridge, or one that has stopped ticking, leaves a wait this long)
+TICK_BACKSTOP_S = 0.25  # following ticks, look again after this much wall time without one (a lockstep tick
+# takes about 0.4 ms of wall time, scripts/sitl_timeline.py: only a starved or stopped bridge leaves a wait this long)
 HOLD_MAX_S = 0.4  # an answer held longer goes out anyway: under a bridge's default --lockstep-timeout (0.5 s)
 
 
@@ -51,7 +52,7 @@ class WaitClock:
         self.follows_ticks = False
         self.holding = False
         self._waiting: list[asyncio.Future[None]] = []
-        self._held: Callable[[], None] | None = None
+        self._held: tuple[Callable[..., object], tuple[Any, ...]] | None = None
         self._held_timer: asyncio.TimerHandle | None = None
 
     def follow_ticks(self) -> None:
@@ -65,13 +66,13 @@ class WaitClock:
         self._release()
         self.holding = False
 
-    def answer(self, send: Callable[[], None]) -> None:
-        """Answer a tick with ``send``: now, or while holding, once the hand-back has looked at the tick."""
+    def answer(self, send: Callable[..., object], *args: Any) -> None:
+        """Answer a tick with ``send(*args)``: now, or while holding, once the hand-back has looked at the tick."""
         if not self.holding:
-            send()
+            send(*args)
             return
         self._release()  # one still held (its wait never came back): it goes first
-        self._held = send
+        self._held = (send, args)
         self._held_timer = asyncio.get_running_loop().call_later(HOLD_MAX_S, self._release)
 
     def ticked(self) -> None:
@@ -107,9 +108,10 @@ class WaitClock:
             await self.step()
 
     def _release(self) -> None:
-        send, self._held = self._held, None
+        held, self._held = self._held, None
         if self._held_timer is not None:
             self._held_timer.cancel()
             self._held_timer = None
-        if send is not None:
-            send()
+        if held is not None:
+            send, args = held
+            send(*args)
